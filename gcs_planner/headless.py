@@ -1,0 +1,135 @@
+"""Headless run: the agents against the simulator's world in one process, no MAVLink.
+
+The step loop below is the reference order that the live runtime reproduces round by round:
+at step k every live UAV scans its cell; each agent takes its own scan, then (when the
+mission shares observations) the scans of the UAVs within communication range; then the
+agents decide in system-id order, each seeing the claims of the neighbours in range that
+decided before it; then every UAV moves to its claim. Step 0 is the launch scan; the last
+scan is at step `steps`, after the last move.
+
+Deterministic for a seed: sensor noise comes from one stream per vehicle
+(`vehicle_sim.world.sensor_rng`), tie-breaking from one stream per agent (`agent_rng`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from gcs_planner.acoapf.agent import Agent, AgentConfig, Neighbour, Observation
+from gcs_planner.baselines import Lawnmower, RandomWalk
+from gcs_planner.record import MissionRecord, ScanRecord
+from gcs_planner.reports import observation, threat_from_report
+from gcs_planner.summary import summarize
+from swarm_common.grid import GridFrame
+from swarm_common.mission import Mission, MissionError
+from vehicle_sim.world import World, f32, sensor_rng, threat_report
+
+__all__ = ["METHODS", "HeadlessResult", "agent_rng", "make_agents", "neighbours_in_range",
+           "simulate"]
+
+METHODS = ("acoapf", "lawnmower", "random")
+
+
+def agent_rng(seed: int, sysid: int) -> np.random.Generator:
+    """The tie-breaking stream of one UAV's agent in a seeded run."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed), 0xAC0A, int(sysid)]))
+
+
+def make_agents(mission: Mission, seed: int, method: str = "acoapf") -> list[Agent]:
+    """One agent per UAV, in system-id order."""
+    config = AgentConfig.from_mission(mission)
+    uavs = sorted(mission.uavs, key=lambda u: u.sysid)
+    agents: list[Agent] = []
+    for u in uavs:
+        rng = agent_rng(seed, u.sysid)
+        if method == "acoapf":
+            agents.append(Agent(config, u.sysid, u.cell, u.heading, rng))
+        elif method == "lawnmower":
+            # strips ordered west to east by launch column
+            order = sorted(uavs, key=lambda v: (v.cell[0], v.sysid)).index(u)
+            agents.append(Lawnmower(config, u.sysid, u.cell, u.heading, rng, strip=order,
+                                    strips=len(uavs)))
+        elif method == "random":
+            agents.append(RandomWalk(config, u.sysid, u.cell, u.heading, rng))
+        else:
+            raise MissionError(f"unknown method {method!r} (one of {', '.join(METHODS)})")
+    return agents
+
+
+def neighbours_in_range(cells: dict[int, tuple[int, int]], sysid: int, comm_range_cells: float,
+                        ) -> list[int]:
+    """System ids of the other UAVs whose cell is within communication range, sorted."""
+    ci, cj = cells[sysid]
+    return [s for s, (i, j) in sorted(cells.items())
+            if s != sysid and math.hypot(i - ci, j - cj) <= comm_range_cells + 1e-9]
+
+
+@dataclass
+class HeadlessResult:
+    record: MissionRecord
+    summary: dict
+    agents: list[Agent]
+
+
+def simulate(mission: Mission, seed: int, *, case: int | None = None, steps: int | None = None,
+             method: str = "acoapf",
+             progress: Callable[[int, int], None] | None = None) -> HeadlessResult:
+    """Run one seeded mission headless; returns the record, its summary and the agents."""
+    if mission.truth is None:
+        raise MissionError(f"mission {mission.name!r} has no truth section to simulate against")
+    if case is not None:
+        mission = dataclasses.replace(mission, case=case)
+    if steps is not None:
+        mission = dataclasses.replace(mission, steps=steps)
+    grid = GridFrame(mission.grid, mission.origin)
+    world = World(grid, mission.sensor, mission.truth)
+    agents = make_agents(mission, seed, method)
+    sensors = {a.sysid: sensor_rng(seed, a.sysid) for a in agents}
+    record = MissionRecord.for_mission(mission, seed)
+    radius = f32(mission.sensor.radius)
+    known = [threat_from_report(grid, k, *threat_report(grid, t))
+             for k, t in enumerate(mission.truth.threats)]
+    comm = mission.acoapf.comm_range / mission.grid.cell_size
+    share = mission.acoapf.share == "observations"
+    alive = {a.sysid: a for a in agents}
+
+    for step in range(mission.steps + 1):
+        cells = {s: a.cell for s, a in alive.items()}
+        obs: dict[int, Observation] = {}
+        for s, a in alive.items():
+            scan = world.scan(a.cell, sensors[s])
+            obs[s] = observation(s, a.cell, radius, scan.detections,
+                                 tuple(known[k] for k in scan.threats))
+            record.vehicles[s].path.append(a.cell)
+            record.scans.append(ScanRecord(step, s, a.cell, radius))
+        in_range = {s: neighbours_in_range(cells, s, comm) for s in alive}
+        for s, a in alive.items():
+            a.observe(step, obs[s])
+            if share:
+                for n in in_range[s]:
+                    a.observe(step, obs[n])
+            for cell in a.take_confirmed():
+                record.confirmations.append((step, s, cell))
+        if progress is not None:
+            progress(step, mission.steps)
+        if step == mission.steps:
+            break
+        claims: dict[int, tuple[int, int]] = {}
+        for s, a in alive.items():
+            nbrs = [Neighbour(n, cells[n], claims.get(n)) for n in in_range[s]]
+            decision = a.decide(step, nbrs)
+            claims[s] = decision.cell
+            record.vehicles[s].rules.append(int(decision.rule))
+        if mission.truth.lethal:
+            for s in list(alive):
+                x, y = grid.center_xy(claims[s])
+                if world.threat_at(x, y) is not None:
+                    record.vehicles[s].lost_step = step + 1
+                    del alive[s]
+    return HeadlessResult(record=record, summary=summarize(record, mission.truth),
+                          agents=agents)

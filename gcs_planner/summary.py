@@ -1,0 +1,193 @@
+"""The one summary of a search mission, shared by headless runs, live runs and replays.
+
+`summarize(record, truth)` turns a `MissionRecord` into a flat, JSON-ready dict. Figures:
+
+- coverage: fraction of cells inside the footprint of at least one scan by the last step
+  (Eq. 2); coverage_curve[k] the same after step k, for k = 0 (launch scans) .. steps.
+- targets_total / targets_found / false_targets: true targets lying in a cell some UAV's
+  agent confirmed, and confirmed cells holding none. Needs the truth.
+- threat_incursions: entries of a UAV's path into a threat disc (one per entry, per UAV and
+  threat). Needs the truth.
+- min_separation_m / collisions: closest approach of any two UAVs flying their steps as
+  straight lines at the same time, and how many times a pair came closer than d_min (the
+  G_c constraint of Eq. 4).
+Truth-based figures are None when no truth is given. Nothing here reads a clock, so the
+same record gives the same summary, to the bit.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import numpy as np
+
+from gcs_planner.record import MissionRecord
+from swarm_common.grid import footprint_offsets
+from swarm_common.mission import Truth
+
+__all__ = ["SUMMARY_KEYS", "coverage_curve", "format_summary", "summarize"]
+
+SUMMARY_KEYS = (
+    "mission", "coverage", "coverage_curve", "targets_total", "targets_found",
+    "false_targets", "threat_incursions", "collisions", "min_separation_m", "steps",
+    "vehicles", "vehicles_lost", "seed", "case", "decisions", "confirmed_cells",
+)
+
+_RULE_NAMES = {0: "heuristic", 1: "deterministic", 2: "escape", 3: "hold"}
+
+
+def coverage_curve(record: MissionRecord) -> list[float]:
+    """Fraction of cells searched after each step 0..steps (Eq. 2)."""
+    seen = np.zeros((record.cols, record.rows), dtype=bool)
+    by_step: dict[int, list] = {}
+    for s in record.scans:
+        by_step.setdefault(s.step, []).append(s)
+    offsets: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+    curve = []
+    count = 0
+    for k in range(record.steps + 1):
+        for s in by_step.get(k, ()):
+            if s.radius not in offsets:
+                offsets[s.radius] = footprint_offsets(s.radius, record.cell_size)
+            oi, oj = offsets[s.radius]
+            i, j = oi + s.cell[0], oj + s.cell[1]
+            keep = (i >= 0) & (i < record.cols) & (j >= 0) & (j < record.rows)
+            i, j = i[keep], j[keep]
+            new = ~seen[i, j]
+            count += int(np.count_nonzero(new))
+            seen[i[new], j[new]] = True
+        curve.append(count / seen.size)
+    return curve
+
+
+def _positions(record: MissionRecord) -> tuple[list[int], np.ndarray]:
+    """(sysids, array [steps+1, n, 2] of cell-centre metres, NaN where a UAV was not)."""
+    sysids = sorted(record.vehicles)
+    pos = np.full((record.steps + 1, len(sysids), 2), np.nan)
+    for n, s in enumerate(sysids):
+        for k, cell in enumerate(record.vehicles[s].path[: record.steps + 1]):
+            pos[k, n] = ((cell[0] + 0.5) * record.cell_size, (cell[1] + 0.5) * record.cell_size)
+    return sysids, pos
+
+
+def _separation(record: MissionRecord, pos: np.ndarray) -> tuple[float | None, int]:
+    n = pos.shape[1]
+    if n < 2:
+        return None, 0
+    a, b = np.triu_indices(n, 1)
+    best = math.inf
+    violating = np.zeros(a.size, dtype=bool)
+    collisions = 0
+    for k in range(pos.shape[0]):
+        r0 = pos[k, a] - pos[k, b]
+        if k + 1 < pos.shape[0]:
+            nxt = pos[k + 1, a] - pos[k + 1, b]
+            # a UAV that stops (lost, or the end) is held at its last place for that step
+            nxt = np.where(np.isnan(nxt), r0, nxt)
+        else:
+            nxt = r0
+        v = nxt - r0
+        vv = np.einsum("ij,ij->i", v, v)
+        t = np.where(vv > 0, np.clip(-np.einsum("ij,ij->i", r0, v) / np.where(vv > 0, vv, 1),
+                                     0.0, 1.0), 0.0)
+        d = np.hypot(*(r0 + t[:, None] * v).T)
+        alive = ~np.isnan(d)
+        if alive.any():
+            best = min(best, float(d[alive].min()))
+        close = alive & (d < record.d_min - 1e-9)
+        collisions += int(np.count_nonzero(close & ~violating))
+        violating = close
+    return (None if best == math.inf else best), collisions
+
+
+def _incursions(pos: np.ndarray, truth: Truth) -> int:
+    """Entries into threat discs along the straight segments between steps."""
+    if pos.shape[0] > 1:
+        p, q = pos[:-1], pos[1:]
+        q = np.where(np.isnan(q), p, q)
+    else:
+        p = q = pos
+    seg = q - p
+    ss = np.einsum("knd,knd->kn", seg, seg)
+    count = 0
+    for t in truth.threats:
+        c = np.array([t.x, t.y])
+        with np.errstate(invalid="ignore"):
+            u = np.einsum("knd,knd->kn", c - p, seg) / np.where(ss > 0, ss, 1.0)
+        u = np.clip(np.nan_to_num(u), 0.0, 1.0)
+        closest = p + u[..., None] * seg
+        d = np.hypot(closest[..., 0] - c[0], closest[..., 1] - c[1])
+        inside = np.nan_to_num(d, nan=np.inf) < t.radius
+        entered = inside & ~np.vstack([np.zeros((1, inside.shape[1]), bool), inside[:-1]])
+        count += int(np.count_nonzero(entered))
+    return count
+
+
+def summarize(record: MissionRecord, truth: Truth | None = None) -> dict:
+    """The summary of one mission (see the module docstring for each figure)."""
+    curve = coverage_curve(record)
+    _, pos = _positions(record)
+    min_sep, collisions = _separation(record, pos)
+    confirmed = sorted({tuple(c) for _, _, c in record.confirmations})
+    decisions = Counter()
+    for v in record.vehicles.values():
+        decisions.update(_RULE_NAMES.get(r, str(r)) for r in v.rules)
+    out = {
+        "mission": record.name,
+        "coverage": curve[-1],
+        "coverage_curve": curve,
+        "targets_total": None,
+        "targets_found": None,
+        "false_targets": None,
+        "threat_incursions": None,
+        "collisions": collisions,
+        "min_separation_m": min_sep,
+        "steps": record.steps,
+        "vehicles": len(record.vehicles),
+        "vehicles_lost": sum(1 for v in record.vehicles.values() if v.lost_step is not None),
+        "seed": record.seed,
+        "case": record.case,
+        "decisions": {name: decisions.get(name, 0) for name in _RULE_NAMES.values()},
+        "confirmed_cells": [list(c) for c in confirmed],
+    }
+    if truth is not None:
+        cs = record.cell_size
+        target_cells = Counter((math.floor(t.x / cs), math.floor(t.y / cs))
+                               for t in truth.targets)
+        conf = set(confirmed)
+        out["targets_total"] = len(truth.targets)
+        out["targets_found"] = sum(n for c, n in target_cells.items() if c in conf)
+        out["false_targets"] = sum(1 for c in conf if c not in target_cells)
+        out["threat_incursions"] = _incursions(pos, truth)
+    return out
+
+
+def format_summary(summary: dict) -> str:
+    """A few readable lines of a summary (the JSON holds everything)."""
+
+    def pct(v):
+        return "n/a" if v is None else f"{100.0 * v:.2f} %"
+
+    curve = summary["coverage_curve"]
+    marks = [k for k in (50, 100, 200) if k < len(curve)]
+    lines = [
+        f"mission {summary['mission']}: case {summary['case']}, seed {summary['seed']}, "
+        f"{summary['vehicles']} UAVs, {summary['steps']} steps",
+        f"  coverage        {pct(summary['coverage'])}"
+        + ("  (" + ", ".join(f"step {k}: {pct(curve[k])}" for k in marks) + ")" if marks else ""),
+    ]
+    if summary.get("targets_total") is not None:
+        lines.append(f"  targets found   {summary['targets_found']} of {summary['targets_total']}"
+                     f"   false targets {summary['false_targets']}")
+        lines.append(f"  incursions      {summary['threat_incursions']}")
+    else:
+        lines.append(f"  confirmed cells {len(summary['confirmed_cells'])} (no truth to score)")
+    sep = summary["min_separation_m"]
+    lines.append(f"  collisions      {summary['collisions']}   min separation "
+                 + ("n/a" if sep is None else f"{sep:.0f} m"))
+    d = summary["decisions"]
+    lines.append("  decisions       " + ", ".join(f"{k} {v}" for k, v in d.items()))
+    if summary.get("vehicles_lost"):
+        lines.append(f"  vehicles lost   {summary['vehicles_lost']}")
+    return "\n".join(lines)

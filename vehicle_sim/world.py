@@ -1,0 +1,111 @@
+"""The simulator's world: ground truth, the seeded search sensor, threat discovery, incursions.
+
+Pure: no I/O, no clock; randomness comes in as a numpy Generator. It imports nothing from
+`gcs_planner`.
+
+Sensor model (the paper's, Section 2.1): a scan taken at cell s looks at every cell whose
+centre lies within R of s's centre (`swarm_common.grid.footprint_offsets`); each such cell
+reports a detection with probability P_D if it holds a target and P_F if not, independently.
+Draws are made in the footprint's canonical order from the scanning vehicle's own random
+stream (`sensor_rng`), so a vehicle's detections do not depend on how its scans interleave
+with other vehicles' scans.
+
+Threats are discs. A scan sees a threat as soon as any part of its disc is within R of the
+scan point (so a UAV sees a threat before it can enter it); a position inside a disc is an
+incursion.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarm_common.grid import Cell, GridFrame, footprint_offsets
+from swarm_common.mission import Sensor, Truth
+
+__all__ = ["ScanResult", "World", "f32", "sensor_rng", "threat_report"]
+
+
+def sensor_rng(seed: int, sysid: int) -> np.random.Generator:
+    """The sensor's random stream for one vehicle of a seeded run."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed), 0x5E05, int(sysid)]))
+
+
+@dataclass(frozen=True)
+class ScanResult:
+    """What one scan saw: the footprint cells, which of them detected, the threats in view."""
+
+    cell: Cell
+    radius: float
+    cells_i: np.ndarray
+    cells_j: np.ndarray
+    detected: np.ndarray  # bool, one per footprint cell
+    threats: tuple[int, ...]  # indices into the world's threats
+
+    @property
+    def detections(self) -> list[Cell]:
+        return [(int(i), int(j)) for i, j in
+                zip(self.cells_i[self.detected], self.cells_j[self.detected], strict=True)]
+
+
+class World:
+    """Ground truth on the mission grid, and the sensor that observes it."""
+
+    def __init__(self, grid: GridFrame, sensor: Sensor, truth: Truth):
+        self.grid = grid
+        self.sensor = sensor
+        self.truth = truth
+        self.has_target = np.zeros(grid.shape, dtype=bool)
+        for t in truth.targets:
+            cell = grid.cell_of_xy(t.x, t.y)
+            if cell is not None:
+                self.has_target[cell] = True
+        self._threat_xyr = np.array([(t.x, t.y, t.radius) for t in truth.threats],
+                                    dtype=float).reshape(-1, 3)
+        self._off_i, self._off_j = footprint_offsets(sensor.radius, grid.cell_size)
+
+    @property
+    def threats(self):
+        return self.truth.threats
+
+    def scan(self, cell: Cell, rng: np.random.Generator) -> ScanResult:
+        """One scan centred on `cell`'s centre."""
+        i = self._off_i + cell[0]
+        j = self._off_j + cell[1]
+        inside = (i >= 0) & (i < self.grid.cols) & (j >= 0) & (j < self.grid.rows)
+        # Draw for the whole disc, off-grid cells included, so the stream's use per scan is
+        # fixed and cells off the grid never shift the draws of cells on it.
+        u = rng.random(self._off_i.size)
+        i, j, u = i[inside], j[inside], u[inside]
+        p = np.where(self.has_target[i, j], self.sensor.p_detect, self.sensor.p_false)
+        x, y = self.grid.center_xy(cell)
+        return ScanResult(cell=cell, radius=self.sensor.radius, cells_i=i, cells_j=j,
+                          detected=u < p, threats=self.threats_in_view(x, y))
+
+    def threats_in_view(self, x: float, y: float) -> tuple[int, ...]:
+        """Threats with any part of their disc within R of mission-frame point (x, y)."""
+        if not len(self._threat_xyr):
+            return ()
+        d = np.hypot(self._threat_xyr[:, 0] - x, self._threat_xyr[:, 1] - y)
+        seen = d - self._threat_xyr[:, 2] <= self.sensor.radius + 1e-9
+        return tuple(int(k) for k in np.flatnonzero(seen))
+
+    def threat_at(self, x: float, y: float) -> int | None:
+        """The first threat whose disc holds (x, y), or None."""
+        for k, (tx, ty, r) in enumerate(self._threat_xyr):
+            if math.hypot(tx - x, ty - y) < r:
+                return k
+        return None
+
+
+def f32(value: float) -> float:
+    """A float as it survives a MAVLink float field."""
+    return float(np.float32(value))
+
+
+def threat_report(grid: GridFrame, threat) -> tuple[int, int, float]:
+    """(lat degE7, lon degE7, radius) of a threat as the sensor reports it over MAVLink."""
+    ll = grid.latlon_of_xy(threat.x, threat.y)
+    return int(round(ll.lat * 1e7)), int(round(ll.lon * 1e7)), f32(threat.radius)
