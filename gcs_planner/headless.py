@@ -74,12 +74,19 @@ class HeadlessResult:
     record: MissionRecord
     summary: dict
     agents: list[Agent]
+    agent_seconds: float = 0.0  # time spent inside the agents, when a clock was given
+    agent_steps: int = 0  # UAV decision steps taken (observations + decision)
 
 
 def simulate(mission: Mission, seed: int, *, case: int | None = None, steps: int | None = None,
              method: str = "acoapf",
-             progress: Callable[[int, int], None] | None = None) -> HeadlessResult:
-    """Run one seeded mission headless; returns the record, its summary and the agents."""
+             progress: Callable[[int, int], None] | None = None,
+             clock: Callable[[], float] | None = None) -> HeadlessResult:
+    """Run one seeded mission headless; returns the record, its summary and the agents.
+
+    `clock` (e.g. time.perf_counter), if given, times the agents' own work (observing and
+    deciding) for the speed benchmark; it changes nothing else.
+    """
     if mission.truth is None:
         raise MissionError(f"mission {mission.name!r} has no truth section to simulate against")
     if case is not None:
@@ -97,6 +104,7 @@ def simulate(mission: Mission, seed: int, *, case: int | None = None, steps: int
     comm = mission.acoapf.comm_range / mission.grid.cell_size
     share = mission.acoapf.share == "observations"
     alive = {a.sysid: a for a in agents}
+    spent, agent_steps = 0.0, 0
 
     for step in range(mission.steps + 1):
         cells = {s: a.cell for s, a in alive.items()}
@@ -108,6 +116,7 @@ def simulate(mission: Mission, seed: int, *, case: int | None = None, steps: int
             record.vehicles[s].path.append(a.cell)
             record.scans.append(ScanRecord(step, s, a.cell, radius))
         in_range = {s: neighbours_in_range(cells, s, comm) for s in alive}
+        t0 = clock() if clock else 0.0
         for s, a in alive.items():
             a.observe(step, obs[s])
             if share:
@@ -115,16 +124,22 @@ def simulate(mission: Mission, seed: int, *, case: int | None = None, steps: int
                     a.observe(step, obs[n])
             for cell in a.take_confirmed():
                 record.confirmations.append((step, s, cell))
+        if clock:
+            spent += clock() - t0
         if progress is not None:
             progress(step, mission.steps)
         if step == mission.steps:
             break
         claims: dict[int, tuple[int, int]] = {}
+        t0 = clock() if clock else 0.0
         for s, a in alive.items():
             nbrs = [Neighbour(n, cells[n], claims.get(n)) for n in in_range[s]]
             decision = a.decide(step, nbrs)
             claims[s] = decision.cell
             record.vehicles[s].rules.append(int(decision.rule))
+        if clock:
+            spent += clock() - t0
+        agent_steps += len(alive)
         if mission.truth.lethal:
             for s in list(alive):
                 x, y = grid.center_xy(claims[s])
@@ -132,4 +147,4 @@ def simulate(mission: Mission, seed: int, *, case: int | None = None, steps: int
                     record.vehicles[s].lost_step = step + 1
                     del alive[s]
     return HeadlessResult(record=record, summary=summarize(record, mission.truth),
-                          agents=agents)
+                          agents=agents, agent_seconds=spent, agent_steps=agent_steps)

@@ -26,7 +26,7 @@ def paths_figure(path: str | Path, *, cols: int, rows: int, cell_size: float,
                  title: str = "", confirmed: Sequence[Cell] = ()) -> Path:
     """UAV paths (km), targets as red stars, threats as black circles, starts as dots."""
     km = cell_size / 1000.0
-    fig, ax = plt.subplots(figsize=(7, 7))
+    fig, ax = plt.subplots(figsize=(8.2, 7))
     cmap = plt.get_cmap("tab20")
     for n, (sysid, cells) in enumerate(sorted(paths.items())):
         if not cells:
@@ -51,7 +51,7 @@ def paths_figure(path: str | Path, *, cols: int, rows: int, cell_size: float,
     ax.set_xlabel("x / km (east)")
     ax.set_ylabel("y / km (north)")
     ax.set_title(title)
-    ax.legend(fontsize=6, loc="upper right", ncol=2)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110, bbox_inches="tight")

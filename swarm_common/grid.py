@@ -11,8 +11,8 @@ usually where it booted, not from the mission origin. `VehicleFrame` maps cells 
 frame through the geodetic position of the cell centre, with ArduPilot's own flat-earth
 formulas (`swarm_common.geo`), so that the same cell is the same place on the ground for
 every vehicle whatever its origin. For an area of a few km this is the constant offset
-between the two origins; over the paper's 100 km it corrects the few-metre drift a plain
-offset would have.
+between the two origins; over the paper's 100 km a plain offset would be ~250 m wrong at
+the far side (meridians converge), which the geodetic route avoids.
 
 Arrays over the grid are indexed [i, j] (shape (cols, rows)).
 """

@@ -40,7 +40,7 @@ class TargetMap:
         self.tau = tau
         self.hit, self.miss = log_odds_steps(p_detect, p_false)
         self.l_confirm = _logit(confirm_threshold)
-        self.logodds = np.full(shape, self.l0, dtype=np.float64)
+        self.logodds = np.full(shape, self.l0, dtype=np.float32)
         # step of each cell's last observation, only needed when tau forgets
         self.stamp = np.zeros(shape, dtype=np.int32) if tau < 1.0 else None
         self.confirmed = np.zeros(shape, dtype=bool)
@@ -87,7 +87,7 @@ class PheromoneMap:
     def __init__(self, shape: tuple[int, int], *, initial: float, lo: float, hi: float):
         self.lo, self.hi = lo, hi
         self.offset = 0.0
-        self.stored = np.full(shape, initial, dtype=np.float64)
+        self.stored = np.full(shape, initial, dtype=np.float32)
 
     def values(self, i, j) -> np.ndarray:
         return np.minimum(self.stored[i, j] + self.offset, self.hi)
