@@ -20,6 +20,10 @@ EXAMPLES = """\
 examples:
   gcs-planner simulate missions/paper.yaml --case 2 --seed 1 --json out.json --plot out.png
   gcs-planner bench missions/paper.yaml --seeds 20 --json bench.json
+  gcs-planner demo missions/paper.yaml --scale 0.1 --speedup 40 --out demo-out
+  vehicle-sim missions/small.yaml &   # vehicle k sends to udp 127.0.0.1:14550+k
+  gcs-planner run missions/small.yaml --connect udpin:127.0.0.1:14550 \\
+      --connect udpin:127.0.0.1:14551 --connect udpin:127.0.0.1:14552 --tlog small.tlog
 """
 
 
@@ -75,6 +79,131 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def _status_printer():
+    tty = sys.stderr.isatty()
+    state = {"last": 0.0}
+
+    def show(line: str) -> None:
+        import time
+
+        if tty:
+            sys.stderr.write("\r\033[K" + line[: 200])
+            sys.stderr.flush()
+        elif time.time() - state["last"] >= 10.0:
+            state["last"] = time.time()
+            print(line, file=sys.stderr, flush=True)
+
+    return show
+
+
+def _finish_live(args, mission, result, extra_files=None) -> int:
+    from gcs_planner.summary import format_summary
+
+    if sys.stderr.isatty():
+        sys.stderr.write("\n")
+    print(format_summary(result.summary))
+    print(f"flown in {result.wall_seconds:.1f} s of wall time "
+          f"({result.sim_seconds:.0f} s of vehicle time)")
+    for name, path in (extra_files or {}).items():
+        print(f"{name}: {path}")
+    if getattr(args, "tlog", None):
+        print(f"tlog: {args.tlog}")
+    if args.json:
+        print(f"summary: {_write_json(args.json, result.summary)}")
+    if getattr(args, "plot", None):
+        from gcs_planner.plots import write_figures
+
+        for p in write_figures(args.plot, record=result.runtime.record, summary=result.summary,
+                               truth=mission.truth):
+            print(f"figure: {p}")
+    return 130 if result.interrupted else 0
+
+
+def cmd_run(args) -> int:
+    from gcs_planner.live import run_live
+    from gcs_planner.transport import open_link
+
+    mission = _mission(args.mission, args.case, args.steps)
+    links = [open_link(url) for url in args.connect]
+    try:
+        result = run_live(mission, links, seed=args.seed, tlog=args.tlog, truth=mission.truth,
+                          speedup=args.speedup, interrupt_action=args.on_interrupt,
+                          status=_status_printer())
+    finally:
+        for link in links:
+            link.close()
+    return _finish_live(args, mission, result)
+
+
+def cmd_demo(args) -> int:
+    from gcs_planner.demo import run_demo
+    from swarm_common.mission import scaled
+
+    mission = _mission(args.mission, args.case, args.steps)
+    if mission.truth is None:
+        raise MissionError(f"{args.mission}: truth: missing (the simulator needs it)")
+    if args.scale != 1.0:
+        mission = scaled(mission, args.scale)
+    out = Path(args.out)
+    print(f"demo: {mission.name}, {len(mission.uavs)} UAVs, {mission.steps} steps, "
+          f"cells of {mission.grid.cell_size:g} m, vehicles at {args.speedup:g}x real time; "
+          f"output in {out}/", flush=True)
+    result, files = run_demo(mission, out_dir=out, seed=args.seed, speedup=args.speedup,
+                             status=_status_printer())
+    args.json = args.json or str(out / "summary.json")
+    args.plot = str(out / "paths.png")
+    return _finish_live(args, mission, result, files)
+
+
+def cmd_replay(args) -> int:
+    from gcs_planner.replay import read_log, record_of, redecide, tracks_xy
+    from gcs_planner.summary import format_summary, summarize
+
+    mission = load_mission(args.mission) if args.mission else None
+    timeline = read_log(args.log)
+    for w in timeline.warnings:
+        print(f"gcs-planner: warning: {w}", file=sys.stderr)
+    if mission is not None and timeline.header is not None and timeline.header.mission_hash \
+            not in (None, mission.without_truth().fingerprint()):
+        print(f"gcs-planner: warning: {args.mission} is not the mission this log flew "
+              "(fingerprints differ)", file=sys.stderr)
+    record = record_of(timeline, mission)
+    truth = mission.truth if mission is not None else None
+    summary = summarize(record, truth, tracks=tracks_xy(timeline, mission))
+    print(format_summary(summary))
+    span = (timeline.last_t or 0) - (timeline.first_t or 0)
+    print(f"log: {timeline.messages} packets over {span:.1f} s of log time, "
+          f"{len(timeline.vehicles)} vehicles" + (", no decision journal (tracks and "
+                                                  "coverage from the scans)"
+                                                  if not timeline.journal else ""))
+    for sysid in sorted(timeline.modes):
+        changes = ", ".join(f"{t - timeline.first_t:.0f} s {m}{' armed' if a else ''}"
+                            for t, m, a in timeline.modes[sysid][:12])
+        print(f"  UAV {sysid}: {changes}")
+    if args.json:
+        print(f"summary: {_write_json(args.json, summary)}")
+    if args.plot:
+        from gcs_planner.plots import write_figures
+
+        for p in write_figures(args.plot, record=record, summary=summary, truth=truth):
+            print(f"figure: {p}")
+    code = 0
+    if args.redecide:
+        if mission is None:
+            raise MissionError("--redecide needs --mission (the agents' parameters)")
+        result = redecide(timeline, mission)
+        if result.divergence is None:
+            print(f"redecide: all {result.decisions} decisions agree with the log")
+        else:
+            print(f"redecide: {result.divergence} (after {result.decisions - 1} agreeing)")
+            code = 1
+    if args.out:
+        from gcs_planner.replay_out import play
+
+        play(args.log, args.out, args.speed)
+    return code
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="gcs-planner", description="ACOAPF cooperative-search ground station",
@@ -102,6 +231,62 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="processes (default: the machine's cores)")
     p.add_argument("--json", help="write every run's figures here")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser(
+        "run", help="fly the mission: one ACOAPF loop per vehicle over MAVLink",
+        epilog="example: gcs-planner run missions/small.yaml --connect udpin:127.0.0.1:14550 "
+               "--connect udpin:127.0.0.1:14551 --connect udpin:127.0.0.1:14552 "
+               "--tlog small.tlog --json small.json",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("mission")
+    p.add_argument("--connect", action="append", required=True, metavar="URL",
+                   help="pymavlink connection string (udpin:, udpout:, tcp:, serial device); "
+                        "repeat for more links; a link may carry several vehicles")
+    p.add_argument("--tlog", help="log every packet here (pymavlink tlog)")
+    p.add_argument("--json", help="write the summary here")
+    p.add_argument("--plot", help="write the paths figure here")
+    p.add_argument("--seed", type=int, default=1, help="seed of the agents' tie-breaking")
+    p.add_argument("--case", type=int, choices=(1, 2))
+    p.add_argument("--steps", type=int)
+    p.add_argument("--speedup", type=float, default=1.0,
+                   help="the vehicles' clock runs this much faster than the wall (a sped-up "
+                        "simulator); 1 for real vehicles")
+    p.add_argument("--on-interrupt", choices=("RTL", "LOITER"),
+                   help="safe mode on Ctrl-C (default: the mission's planner.interrupt_action)")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser(
+        "demo", help="start vehicle-sim on loopback UDP and fly the mission against it",
+        epilog="example: gcs-planner demo missions/paper.yaml --scale 0.1 --speedup 40 "
+               "--out demo-out")
+    p.add_argument("mission", nargs="?", default="missions/paper.yaml")
+    p.add_argument("--speedup", type=float, default=10.0)
+    p.add_argument("--scale", type=float, default=1.0,
+                   help="multiply every length of the mission (0.1: 100 m cells for the paper)")
+    p.add_argument("--out", default="demo-out", help="folder for the log, summary and figures")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--case", type=int, choices=(1, 2))
+    p.add_argument("--steps", type=int)
+    p.add_argument("--json", help="also write the summary here")
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser(
+        "replay", help="rebuild, score, re-decide or re-play a mission log",
+        epilog="examples: gcs-planner replay demo-out/mission.tlog --mission "
+               "demo-out/mission.yaml --json replay.json --redecide\n"
+               "          gcs-planner replay demo-out/mission.tlog --out "
+               "udpout:127.0.0.1:14550 --speed 10",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("log", help="a tlog (ours, MAVProxy's or any pymavlink mavlogfile)")
+    p.add_argument("--mission", help="the mission file: parameters for --redecide, and its "
+                                     "truth (if any) to score targets and incursions")
+    p.add_argument("--json", help="write the summary here")
+    p.add_argument("--plot", help="write the paths figure here (and <stem>_coverage.png)")
+    p.add_argument("--redecide", action="store_true",
+                   help="re-decide every logged step with fresh agents; exit 1 on divergence")
+    p.add_argument("--out", metavar="URL", help="re-emit the vehicles' traffic to this link")
+    p.add_argument("--speed", type=float, default=1.0, help="times the recorded pace")
+    p.set_defaults(func=cmd_replay)
     return parser
 
 
@@ -112,6 +297,10 @@ def main(argv: list[str] | None = None) -> int:
         value = getattr(args, name, None)
         if value is not None and value < 1:
             parser.error(f"--{name} must be >= 1")
+    for name in ("speedup", "scale", "speed"):
+        value = getattr(args, name, None)
+        if value is not None and not value > 0:
+            parser.error(f"--{name} must be > 0")
     try:
         return args.func(args)
     except SwarmError as exc:

@@ -14,14 +14,14 @@ Deterministic for a seed: sensor noise comes from one stream per vehicle
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from gcs_planner.acoapf.agent import Agent, AgentConfig, Neighbour, Observation
+from gcs_planner.acoapf.agent import Agent, AgentConfig, Observation
 from gcs_planner.baselines import Lawnmower, RandomWalk
+from gcs_planner.batch import neighbours_in_range, share_and_decide
 from gcs_planner.record import MissionRecord, ScanRecord
 from gcs_planner.reports import observation, threat_from_report
 from gcs_planner.summary import summarize
@@ -30,7 +30,7 @@ from swarm_common.mission import Mission, MissionError
 from vehicle_sim.world import World, f32, sensor_rng, threat_report
 
 __all__ = ["METHODS", "HeadlessResult", "agent_rng", "make_agents", "neighbours_in_range",
-           "simulate"]
+           "simulate"]  # neighbours_in_range re-exported from gcs_planner.batch
 
 METHODS = ("acoapf", "lawnmower", "random")
 
@@ -59,14 +59,6 @@ def make_agents(mission: Mission, seed: int, method: str = "acoapf") -> list[Age
         else:
             raise MissionError(f"unknown method {method!r} (one of {', '.join(METHODS)})")
     return agents
-
-
-def neighbours_in_range(cells: dict[int, tuple[int, int]], sysid: int, comm_range_cells: float,
-                        ) -> list[int]:
-    """System ids of the other UAVs whose cell is within communication range, sorted."""
-    ci, cj = cells[sysid]
-    return [s for s, (i, j) in sorted(cells.items())
-            if s != sysid and math.hypot(i - ci, j - cj) <= comm_range_cells + 1e-9]
 
 
 @dataclass
@@ -107,7 +99,6 @@ def simulate(mission: Mission, seed: int, *, case: int | None = None, steps: int
     spent, agent_steps = 0.0, 0
 
     for step in range(mission.steps + 1):
-        cells = {s: a.cell for s, a in alive.items()}
         obs: dict[int, Observation] = {}
         for s, a in alive.items():
             scan = world.scan(a.cell, sensors[s])
@@ -115,34 +106,23 @@ def simulate(mission: Mission, seed: int, *, case: int | None = None, steps: int
                                  tuple(known[k] for k in scan.threats))
             record.vehicles[s].path.append(a.cell)
             record.scans.append(ScanRecord(step, s, a.cell, radius))
-        in_range = {s: neighbours_in_range(cells, s, comm) for s in alive}
         t0 = clock() if clock else 0.0
-        for s, a in alive.items():
-            a.observe(step, obs[s])
-            if share:
-                for n in in_range[s]:
-                    a.observe(step, obs[n])
-            for cell in a.take_confirmed():
-                record.confirmations.append((step, s, cell))
-        if clock:
-            spent += clock() - t0
-        if progress is not None:
-            progress(step, mission.steps)
-        if step == mission.steps:
-            break
-        claims: dict[int, tuple[int, int]] = {}
-        t0 = clock() if clock else 0.0
-        for s, a in alive.items():
-            nbrs = [Neighbour(n, cells[n], claims.get(n)) for n in in_range[s]]
-            decision = a.decide(step, nbrs)
-            claims[s] = decision.cell
-            record.vehicles[s].rules.append(int(decision.rule))
+        result = share_and_decide(
+            agents=alive, steps=dict.fromkeys(alive, step), cells={s: a.cell for s, a in
+                                                                   alive.items()},
+            claims={}, scans=obs, last_step=mission.steps, comm_range_cells=comm, share=share)
         if clock:
             spent += clock() - t0
         agent_steps += len(alive)
+        for k, s, cell, _ in result.confirmations:
+            record.confirmations.append((k, s, cell))
+        if progress is not None:
+            progress(step, mission.steps)
+        for s, d in result.decisions.items():
+            record.vehicles[s].rules.append(int(d.rule))
         if mission.truth.lethal:
-            for s in list(alive):
-                x, y = grid.center_xy(claims[s])
+            for s, d in result.decisions.items():
+                x, y = grid.center_xy(d.cell)
                 if world.threat_at(x, y) is not None:
                     record.vehicles[s].lost_step = step + 1
                     del alive[s]

@@ -124,8 +124,13 @@ def _incursions(pos: np.ndarray, truth: Truth) -> int:
     return count
 
 
-def summarize(record: MissionRecord, truth: Truth | None = None) -> dict:
-    """The summary of one mission (see the module docstring for each figure)."""
+def summarize(record: MissionRecord, truth: Truth | None = None,
+              tracks: dict | None = None) -> dict:
+    """The summary of one mission (see the module docstring for each figure).
+
+    `tracks` (live run and replay: each vehicle's reported positions) adds a `flight` block
+    of figures about what was flown rather than decided (`gcs_planner.flight`).
+    """
     curve = coverage_curve(record)
     _, pos = _positions(record)
     min_sep, collisions = _separation(record, pos)
@@ -160,6 +165,10 @@ def summarize(record: MissionRecord, truth: Truth | None = None) -> dict:
         out["targets_found"] = sum(n for c, n in target_cells.items() if c in conf)
         out["false_targets"] = sum(1 for c in conf if c not in target_cells)
         out["threat_incursions"] = _incursions(pos, truth)
+    if tracks is not None:
+        from gcs_planner.flight import flight_figures
+
+        out["flight"] = flight_figures(tracks, truth, record.d_min)
     return out
 
 
@@ -190,4 +199,11 @@ def format_summary(summary: dict) -> str:
     lines.append("  decisions       " + ", ".join(f"{k} {v}" for k, v in d.items()))
     if summary.get("vehicles_lost"):
         lines.append(f"  vehicles lost   {summary['vehicles_lost']}")
+    f = summary.get("flight")
+    if f:
+        sep = f["flown_min_separation_m"]
+        inc = f["flown_threat_incursions"]
+        lines.append(f"  flown           {f['flown_distance_km']:.1f} km, closest approach "
+                     + ("n/a" if sep is None else f"{sep:.1f} m")
+                     + ("" if inc is None else f", threat entries {inc}"))
     return "\n".join(lines)

@@ -158,6 +158,13 @@ class VehicleModel:
     climb_rate: float = _f(2.5, "m/s climb and descent (WPNAV_SPEED_UP 250 cm/s)", _gt(0))
     ekf_ready_s: float = _f(5.0, "seconds after boot before the EKF reports a good position "
                             "and arming is allowed, as on a real vehicle", _ge(0))
+    descent_rate: float | None = _f(None, "m/s descent in GUIDED and RTL (WPNAV_SPEED_DN); "
+                                    "default climb_rate, so climb and descent match as before",
+                                    _gt(0))
+    rtl_altitude: float = _f(15.0, "metres above home that RTL climbs to first when lower "
+                             "(RTL_ALT 1500 cm, ArduCopter's default)", _between(2, 3000))
+    land_speed: float = _f(0.5, "m/s descent for the last LAND_ALT_LOW (10 m) of a landing "
+                           "(LAND_SPEED 50 cm/s, ArduCopter's default)", _between(0.3, 2))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -237,6 +244,12 @@ class Planner:
         "on; default 4x a diagonal step's flight time", _gt(0))
     heartbeat_timeout_s: float = _f(5.0, "seconds without heartbeat before a vehicle is lost",
                                     _gt(0))
+    startup_timeout_s: float = _f(120.0, "seconds to wait for every vehicle to connect and "
+                                  "take off before the search starts without the missing ones",
+                                  _gt(0))
+    coverage_goal: float | None = _f(None, "end the search early once this fraction of the "
+                                     "area is covered (default: fly every step)",
+                                     _between(0, 1, open_lo=True))
     command_timeout_s: float = _f(3.0, "seconds to wait for a COMMAND_ACK before retrying",
                                   _gt(0))
     command_retries: int = _f(5, "retries of a command before the step is given up", _ge(0))

@@ -52,12 +52,17 @@ __all__ = ["Agent", "AgentConfig", "Decision", "KnownThreat", "Neighbour", "Obse
 
 
 class Rule(enum.IntEnum):
-    """Which rule made a decision (values match the dialect's SEARCH_RULE)."""
+    """Which rule made a decision (values match the dialect's SEARCH_RULE).
+
+    LOST and END are never decisions: they mark journal entries of the live planner.
+    """
 
     HEURISTIC = 0
     DETERMINISTIC = 1
     ESCAPE = 2
     HOLD = 3
+    LOST = 4
+    END = 5
 
 
 @dataclass(frozen=True, kw_only=True)

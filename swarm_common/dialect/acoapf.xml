@@ -25,6 +25,12 @@
       <entry value="3" name="SEARCH_RULE_HOLD">
         <description>No admissible neighbour: stay on the current cell.</description>
       </entry>
+      <entry value="4" name="SEARCH_RULE_LOST">
+        <description>Not a decision: the UAV was declared lost and left the search.</description>
+      </entry>
+      <entry value="5" name="SEARCH_RULE_END">
+        <description>Not a decision: the UAV's last scan was taken in; its search is over.</description>
+      </entry>
     </enum>
   </enums>
   <messages>
@@ -60,6 +66,7 @@
       <field type="int32_t" name="origin_lon" units="degE7">Longitude of the grid's south-west corner.</field>
       <field type="float" name="cell_size" units="m">Grid cell size.</field>
       <field type="float" name="sensor_radius" units="m">Sensor radius R.</field>
+      <field type="float" name="d_min" units="m">Minimum separation of the UAVs' paths (scoring of collisions).</field>
       <field type="uint16_t" name="cols">Grid columns (east).</field>
       <field type="uint16_t" name="rows">Grid rows (north).</field>
       <field type="uint16_t" name="steps">Decision steps of the search.</field>
@@ -68,8 +75,9 @@
       <field type="char[16]" name="name">Mission name.</field>
     </message>
     <message id="43003" name="SEARCH_DECISION">
-      <description>Ground station: one ACOAPF decision of one UAV's agent, sent with its position target.</description>
+      <description>Ground station: one entry of the planner's decision journal, normally one ACOAPF decision of one UAV's agent, sent with its position target. Entries with the same batch were decided together: their scans were shared first, then they decided in system-id order.</description>
       <field type="uint8_t" name="uav_sysid">System id of the UAV the decision is for.</field>
+      <field type="uint16_t" name="batch">Decision batch (round) counter, from 0.</field>
       <field type="uint16_t" name="step">Decision step, from 0.</field>
       <field type="uint16_t" name="scan_seq">The UAV's scan that the decision used.</field>
       <field type="uint16_t" name="from_x">Current cell, column.</field>

@@ -1,0 +1,103 @@
+"""The live run: the runtime on real links and the wall clock, with a status line and signals.
+
+`speedup` > 1 is for sped-up simulators: the planner's clock (every timeout, the 1 Hz
+heartbeat, the log's timestamps) then runs that many times faster than the wall, in step
+with the simulated vehicles. On a real vehicle it is 1.
+
+Ctrl-C or SIGTERM: every flying vehicle is put into the safe mode asked for (RTL or LOITER),
+the planner waits a few seconds for them to take it, then closes the log and exits 130.
+"""
+
+from __future__ import annotations
+
+import select
+import signal
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from gcs_planner.runtime import Runtime
+from gcs_planner.summary import summarize
+from gcs_planner.tlog import TlogWriter
+from gcs_planner.transport import MavutilLink
+from swarm_common.mission import Mission, Truth
+
+__all__ = ["LiveResult", "run_live"]
+
+
+@dataclass
+class LiveResult:
+    runtime: Runtime
+    summary: dict
+    interrupted: bool
+    wall_seconds: float
+    sim_seconds: float
+
+
+def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
+             tlog: str | None = None, truth: Truth | None = None, speedup: float = 1.0,
+             interrupt_action: str | None = None, max_seconds: float | None = None,
+             status: Callable[[str], None] | None = None,
+             log: Callable[[str], None] | None = None) -> LiveResult:
+    """Fly the mission on `links` until every vehicle is done (or interrupted)."""
+    wall0 = time.time()
+
+    def now() -> float:
+        return wall0 + (time.time() - wall0) * speedup
+
+    def default_log(line: str) -> None:
+        print(f"[{now() - wall0:8.1f} s] {line}", file=sys.stderr, flush=True)
+
+    log = log or default_log
+    writer = TlogWriter(tlog) if tlog else None
+    runtime = Runtime(mission.without_truth(), seed, log=log,
+                      on_traffic=writer.write if writer else None)
+    for k, link in enumerate(links):
+        runtime.add_link(k, link.name)
+    stop = {"signal": None}
+
+    def on_signal(signum, frame):
+        stop["signal"] = signum
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    action = interrupt_action or mission.planner.interrupt_action
+    interrupted_at = None
+    last_status = 0.0
+    fds = [fd for fd in (link.fileno() for link in links) if fd is not None]
+    try:
+        while True:
+            t = now()
+            if stop["signal"] is not None and interrupted_at is None:
+                interrupted_at = time.time()
+                runtime.interrupt(action)
+            for k, link in enumerate(links):
+                for data in link.recv():
+                    runtime.receive(k, data, t)
+            runtime.tick(t)
+            for k, data in runtime.outgoing():
+                links[k].send(data)
+            if runtime.finished:
+                break
+            if interrupted_at is not None and time.time() - interrupted_at > 5.0:
+                log("interrupted: not every vehicle confirmed; exiting anyway")
+                break
+            if max_seconds is not None and time.time() - wall0 > max_seconds:
+                log(f"stopping after {max_seconds:.0f} s of wall time")
+                runtime.interrupt(action)
+                interrupted_at = interrupted_at or time.time()
+            if status is not None and time.time() - last_status >= 1.0:
+                last_status = time.time()
+                status(runtime.status())
+            if fds:
+                select.select(fds, [], [], 0.005)
+            else:
+                time.sleep(0.005)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        if writer is not None:
+            writer.close()
+    summary = summarize(runtime.record, truth, tracks=runtime.tracks_xy())
+    return LiveResult(runtime=runtime, summary=summary, interrupted=interrupted_at is not None,
+                      wall_seconds=time.time() - wall0, sim_seconds=now() - wall0)

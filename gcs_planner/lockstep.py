@@ -1,0 +1,122 @@
+"""Planner, simulator and the whole MAVLink protocol in one process, in lockstep, no sockets.
+
+A fake clock advances by `dt`; at each tick the simulated fleet steps to the new time, its
+packets go through in-memory links to the runtime, the runtime ticks, and its packets go
+back. Nothing waits on the wall clock, so a whole mission runs as fast as the CPU allows,
+and the same mission and seed give the same run, packet for packet.
+
+Options model the field's troubles: `drop` loses that fraction of packets in both
+directions (seeded), `kill` silences vehicles at given times, `shared` puts every vehicle
+on one link (like a mesh radio), `garbage` injects junk bytes on the links.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gcs_planner.runtime import Runtime
+from gcs_planner.summary import summarize
+from gcs_planner.transport import LoopbackEnd, loopback_pair
+from swarm_common.mission import Mission, MissionError
+
+__all__ = ["EPOCH", "LockstepResult", "run_lockstep"]
+
+EPOCH = 1_800_000_000.0  # the fake clock's start: a fixed Unix time, so logs are reproducible
+
+
+@dataclass
+class LockstepResult:
+    runtime: Runtime
+    fleet: object
+    summary: dict
+    sim_seconds: float
+    log: list[str] = field(default_factory=list)
+
+    @property
+    def record(self):
+        return self.runtime.record
+
+
+def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 0.0,
+                 shared: bool = False, kill: dict[int, float] | None = None,
+                 garbage: float = 0.0, max_sim_seconds: float | None = None,
+                 on_traffic: Callable[[float, bytes], None] | None = None,
+                 fleet_factory: Callable | None = None,
+                 echo_log: bool = False) -> LockstepResult:
+    """Fly `mission` (with its truth, for the simulator) against the planner in lockstep."""
+    from vehicle_sim.fleet import Fleet
+
+    if mission.truth is None:
+        raise MissionError(f"mission {mission.name!r} has no truth for the simulator")
+    lines: list[str] = []
+
+    def log(line: str) -> None:
+        lines.append(line)
+        if echo_log:
+            print(line)
+
+    now = EPOCH
+    fleet = (fleet_factory or Fleet)(mission, seed=seed, start_time=now)
+    runtime = Runtime(mission.without_truth(), seed, log=log, on_traffic=on_traffic)
+    gcs_ends: dict[int, LoopbackEnd] = {}
+    vehicle_ends: dict[int, LoopbackEnd] = {}
+    sysids = sorted(fleet.vehicles)
+    if shared:
+        g, v = loopback_pair("mesh", drop, seed)
+        runtime.add_link(0, g.name)
+        gcs_ends[0] = g
+        vehicle_ends = {s: v for s in sysids}
+    else:
+        for k, s in enumerate(sysids):
+            g, v = loopback_pair(f"uav{s}", drop, seed * 1000 + k)
+            runtime.add_link(k, g.name)
+            gcs_ends[k] = g
+            vehicle_ends[s] = v
+    junk = np.random.default_rng(seed + 7)
+    kill = dict(kill or {})
+    limit = max_sim_seconds or _default_limit(mission)
+    while now - EPOCH < limit:
+        now += dt
+        fleet.step(now)
+        for s in list(kill):
+            if now - EPOCH >= kill[s]:
+                fleet.vehicles[s].kill()
+                del kill[s]
+        for s, v in fleet.vehicles.items():
+            for data in v.outgoing():
+                vehicle_ends[s].send(data)
+        for k, g in gcs_ends.items():
+            if garbage and junk.random() < garbage:
+                runtime.receive(k, junk.bytes(int(junk.integers(1, 300))), now)
+            for data in g.recv():
+                runtime.receive(k, data, now)
+        runtime.tick(now)
+        for k, data in runtime.outgoing():
+            gcs_ends[k].send(data)
+        for s in sysids:
+            end = vehicle_ends[s]
+            if shared:
+                if s == sysids[0]:
+                    for data in end.recv():
+                        fleet.receive_shared(data, now)
+            else:
+                for data in end.recv():
+                    fleet.vehicles[s].receive(data, now)
+        if runtime.finished:
+            break
+    else:
+        log(f"lockstep: stopped at the {limit:.0f} s limit of simulated time")
+    summary = summarize(runtime.record, mission.truth, tracks=runtime.tracks_xy())
+    return LockstepResult(runtime=runtime, fleet=fleet, summary=summary,
+                          sim_seconds=now - EPOCH, log=lines)
+
+
+def _default_limit(mission: Mission) -> float:
+    """Generous simulated time for the whole mission: take-off, every step, the way home."""
+    v = mission.vehicle
+    step = 1.5 * mission.grid.cell_size / v.speed + 2 * v.speed / v.accel + 10.0
+    width = max(mission.grid.cols, mission.grid.rows) * mission.grid.cell_size
+    return 600.0 + mission.steps * step + 2 * width / v.speed

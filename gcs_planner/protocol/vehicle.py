@@ -1,0 +1,434 @@
+"""One vehicle as the ground station sees it, and the sequence that brings it into the search.
+
+Sans-IO: `VehicleLink.handle(msg, now)` takes a decoded MAVLink message from that vehicle,
+`tick(now)` runs timers and retries, and whatever is to be sent is appended to `outbox` as
+message objects (the runtime packs them on the vehicle's link). No socket, no clock.
+
+How it works. The sequence is one table, `SEQUENCE`: each state names the command sent on
+entry (if any), the condition that completes it, the state that follows and how long it may
+take. ArduCopter's documented behaviour drives the conditions:
+
+  CONNECTING   heartbeat seen; streams requested (SET_MESSAGE_INTERVAL), EKF origin asked
+               for (REQUEST_MESSAGE GPS_GLOBAL_ORIGIN) until it comes; done once position
+               and origin are known
+  GUIDED       DO_SET_MODE(custom, 4); done when the heartbeat shows GUIDED
+  WAIT_READY   done when the vehicle reports it can arm (SYS_STATUS pre-arm bit healthy, or
+               EKF_STATUS_REPORT with a good absolute horizontal position)
+  ARMING       COMPONENT_ARM_DISARM(1); done when the heartbeat shows armed
+  TAKEOFF      NAV_TAKEOFF(alt); done when accepted (it fails until the EKF has a position)
+  CLIMBING     done at 95 % of the search altitude
+  SEARCHING    the runtime drives targets; done when the runtime ends this vehicle's search
+  RETURNING    NAV_RETURN_TO_LAUNCH (or NAV_LAND); done once landed and disarmed
+  DONE / LOST / FAILED  final
+
+Commands are acknowledged with COMMAND_ACK. No ack within `command_timeout_s`: the same
+command is sent again with the confirmation counter raised. A refusal (DENIED, FAILED,
+TEMPORARILY_REJECTED) is logged with the vehicle's last STATUSTEXT and the command tried
+anew after a pause; UNSUPPORTED or `command_retries` used up gives the step up: FAILED (a
+flying vehicle is then sent home). A vehicle silent for `heartbeat_timeout_s` is LOST.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from swarm_common.dialect import mavlink
+from swarm_common.geo import LatLon
+from swarm_common.mission import Mission
+
+__all__ = ["COPTER_MODES", "SEQUENCE", "State", "VehicleLink"]
+
+ML = mavlink()
+
+COPTER_MODES = {0: "STABILIZE", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL",
+                9: "LAND", 16: "POSHOLD", 17: "BRAKE"}
+GUIDED, LOITER, RTL, LAND = 4, 5, 6, 9
+POSITION_ONLY = 0x0DF8  # type_mask: use x, y, z only (ArduPilot: "Use Position")
+MESSAGE_RATES_HZ = {  # what the planner asks every vehicle for
+    ML.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 2.0,
+    ML.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 4.0,
+    ML.MAVLINK_MSG_ID_EKF_STATUS_REPORT: 1.0,
+    ML.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
+    ML.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
+    ML.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 2.0,
+}
+_REFUSED = {ML.MAV_RESULT_DENIED, ML.MAV_RESULT_FAILED, ML.MAV_RESULT_TEMPORARILY_REJECTED}
+_RESULTS = {ML.MAV_RESULT_ACCEPTED: "ACCEPTED", ML.MAV_RESULT_TEMPORARILY_REJECTED:
+            "TEMPORARILY_REJECTED", ML.MAV_RESULT_DENIED: "DENIED", ML.MAV_RESULT_UNSUPPORTED:
+            "UNSUPPORTED", ML.MAV_RESULT_FAILED: "FAILED", ML.MAV_RESULT_IN_PROGRESS: "IN_PROGRESS"}
+
+
+class State(enum.Enum):
+    CONNECTING = "connecting"
+    GUIDED = "guided"
+    WAIT_READY = "wait-ready"
+    ARMING = "arming"
+    TAKEOFF = "takeoff"
+    CLIMBING = "climbing"
+    SEARCHING = "searching"
+    RETURNING = "returning"
+    DONE = "done"
+    LOST = "lost"
+    FAILED = "failed"
+
+
+FINAL = {State.DONE, State.LOST, State.FAILED}
+
+
+@dataclass(frozen=True)
+class Step:
+    """One row of the sequence: command on entry, completion test, next state, time limit."""
+
+    command: Callable[[VehicleLink], tuple[int, tuple[float, ...]]] | None
+    done: Callable[[VehicleLink], bool]
+    next: State
+    timeout: Callable[[VehicleLink], float | None]
+    what: str
+    # what shows an accepted command took effect (default: done); until then it is resent
+    confirmed: Callable[[VehicleLink], bool] | None = None
+
+
+def _set_mode(mode: int):
+    return lambda v: (ML.MAV_CMD_DO_SET_MODE, (ML.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode))
+
+
+def _end_command(v: VehicleLink):
+    if v.end_action == "LAND":
+        return (ML.MAV_CMD_NAV_LAND, (0, 0, 0, 0, 0, 0, 0))
+    if v.end_action == "LOITER":
+        return _set_mode(LOITER)(v)
+    return (ML.MAV_CMD_NAV_RETURN_TO_LAUNCH, ())
+
+
+def _end_done(v: VehicleLink) -> bool:
+    if v.end_action == "LOITER":
+        return v.custom_mode == LOITER
+    return v.landed and not v.armed
+
+
+def _end_confirmed(v: VehicleLink) -> bool:
+    return _end_done(v) or v.custom_mode == {"LAND": LAND, "LOITER": LOITER}.get(v.end_action,
+                                                                                  RTL)
+
+
+SEQUENCE: dict[State, Step] = {
+    State.CONNECTING: Step(None, lambda v: v.local is not None and v.origin is not None,
+                           State.GUIDED, lambda v: v.mission.planner.startup_timeout_s,
+                           "position and EKF origin"),
+    State.GUIDED: Step(_set_mode(GUIDED), lambda v: v.custom_mode == GUIDED, State.WAIT_READY,
+                       lambda v: None, "GUIDED mode"),
+    State.WAIT_READY: Step(None, lambda v: v.ready_to_arm, State.ARMING, lambda v: 120.0,
+                           "ready to arm"),
+    State.ARMING: Step(lambda v: (ML.MAV_CMD_COMPONENT_ARM_DISARM, (1,)), lambda v: v.armed,
+                       State.TAKEOFF, lambda v: None, "arming"),
+    State.TAKEOFF: Step(lambda v: (ML.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, 0, 0, 0, v.altitude)),
+                        lambda v: v.accepted, State.CLIMBING, lambda v: None, "takeoff"),
+    State.CLIMBING: Step(None, lambda v: v.altitude_agl >= 0.95 * v.altitude, State.SEARCHING,
+                         lambda v: 30.0 + 3.0 * v.altitude / v.climb_rate, "climb"),
+    State.SEARCHING: Step(None, lambda v: v.search_over, State.RETURNING, lambda v: None,
+                          "search"),
+    State.RETURNING: Step(_end_command, _end_done, State.DONE, lambda v: None, "return",
+                          confirmed=_end_confirmed),
+}
+
+
+@dataclass
+class _Pending:
+    command: int
+    params: tuple[float, ...]
+    sent_at: float
+    transmissions: int = 0
+    attempts: int = 1
+    accepted_at: float | None = None
+    refused_at: float | None = None
+
+
+@dataclass
+class VehicleLink:
+    """The ground station's view of, and conversation with, one vehicle."""
+
+    sysid: int
+    mission: Mission
+    log: Callable[[str], None]
+    now: float = 0.0
+    compid: int = 1
+    state: State = State.CONNECTING
+    entered_at: float = 0.0
+    end_action: str = "RTL"
+    outbox: list = field(default_factory=list)
+    # what the vehicle reported
+    last_heartbeat: float | None = None
+    custom_mode: int | None = None
+    armed: bool = False
+    system_status: int | None = None
+    local: tuple[float, float, float] | None = None  # north, east, down (its own frame)
+    latlon: LatLon | None = None
+    relative_alt: float = 0.0
+    origin: LatLon | None = None
+    ekf_flags: int = 0
+    prearm_ok: bool = False
+    landed_state: int | None = None
+    last_text: str = ""
+    target_echo: tuple[float, float, float] | None = None
+    # the conversation
+    pending: _Pending | None = None
+    accepted: bool = False
+    search_over: bool = False
+    _origin_asked_at: float | None = None
+    _streams_asked: bool = False
+
+    # ------------------------------------------------------------ derived facts
+    @property
+    def altitude(self) -> float:
+        return self.mission.flight.altitude
+
+    @property
+    def climb_rate(self) -> float:
+        return self.mission.vehicle.climb_rate
+
+    @property
+    def altitude_agl(self) -> float:
+        return -self.local[2] if self.local is not None else self.relative_alt
+
+    @property
+    def ready_to_arm(self) -> bool:
+        good = ML.EKF_POS_HORIZ_ABS | ML.EKF_PRED_POS_HORIZ_ABS
+        return self.prearm_ok or (self.ekf_flags & good) == good
+
+    @property
+    def landed(self) -> bool:
+        if self.landed_state is not None:
+            return self.landed_state == ML.MAV_LANDED_STATE_ON_GROUND
+        return self.altitude_agl < 0.5
+
+    @property
+    def flying(self) -> bool:
+        return self.armed and not self.landed
+
+    @property
+    def mode_name(self) -> str:
+        return COPTER_MODES.get(self.custom_mode, str(self.custom_mode))
+
+    # ------------------------------------------------------------ sending
+    def send(self, msg) -> None:
+        self.outbox.append(msg)
+
+    def _command(self, command: int, params: tuple[float, ...], confirmation: int = 0) -> None:
+        p = tuple(params) + (0.0,) * (7 - len(params))
+        self.send(ML.MAVLink_command_long_message(self.sysid, self.compid, command, confirmation,
+                                                  *p))
+
+    def command_once(self, command: int, *params: float) -> None:
+        """A command outside the sequence (stream requests, scan triggers): no retries."""
+        self._command(command, params)
+
+    def fly_to(self, north: float, east: float, down: float) -> None:
+        """SET_POSITION_TARGET_LOCAL_NED, position only, in this vehicle's own frame."""
+        self.send(ML.MAVLink_set_position_target_local_ned_message(
+            0, self.sysid, self.compid, ML.MAV_FRAME_LOCAL_NED, POSITION_ONLY,
+            north, east, down, 0, 0, 0, 0, 0, 0, 0, 0))
+
+    def _request_streams(self) -> None:
+        for msg_id, hz in MESSAGE_RATES_HZ.items():
+            self.command_once(ML.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz)
+        self._streams_asked = True
+
+    # ------------------------------------------------------------ state machine
+    def _enter(self, state: State) -> None:
+        if state is not self.state:
+            self.log(f"UAV {self.sysid}: {self.state.value} -> {state.value}")
+        self.state = state
+        self.entered_at = self.now
+        self.pending = None
+        self.accepted = False
+        step = SEQUENCE.get(state)
+        if step is not None and step.command is not None:
+            cmd, params = step.command(self)
+            self.pending = _Pending(cmd, params, self.now)
+            self._command(cmd, params)
+
+    def _fail(self, why: str) -> None:
+        text = f" (vehicle said: {self.last_text!r})" if self.last_text else ""
+        self.log(f"UAV {self.sysid}: giving up at {self.state.value}: {why}{text}")
+        was_flying = self.flying
+        self._enter(State.FAILED)
+        if was_flying:
+            self.log(f"UAV {self.sysid}: sending it home (RTL)")
+            self.command_once(ML.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+
+    def end_search(self, action: str | None = None) -> None:
+        """Leave the search (or anything before it): RTL, LAND or LOITER as asked."""
+        if self.state in FINAL or self.state is State.RETURNING:
+            return
+        self.end_action = action or self.end_action
+        if not self.armed:
+            self._enter(State.DONE)
+            return
+        self.search_over = True
+        self._enter(State.RETURNING)
+
+    def tick(self, now: float) -> None:
+        self.now = now
+        if self.state in FINAL:
+            return
+        hb_limit = self.mission.planner.heartbeat_timeout_s
+        if self.last_heartbeat is not None and now - self.last_heartbeat > hb_limit:
+            self.log(f"UAV {self.sysid}: lost (no heartbeat for {now - self.last_heartbeat:.1f} s"
+                     f" in {self.state.value})")
+            self._enter(State.LOST)
+            return
+        if self.state is State.CONNECTING and self.last_heartbeat is not None:
+            if not self._streams_asked:
+                self._request_streams()
+            if self.origin is None and (self._origin_asked_at is None
+                                        or now - self._origin_asked_at >= 2.0):
+                self.command_once(ML.MAV_CMD_REQUEST_MESSAGE, ML.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN)
+                self.command_once(ML.MAV_CMD_REQUEST_MESSAGE, ML.MAVLINK_MSG_ID_HOME_POSITION)
+                self._origin_asked_at = now
+        step = SEQUENCE.get(self.state)
+        if step is None:
+            return
+        if self.pending is not None:
+            self._drive_command(step)
+            if self.state in FINAL:
+                return
+        if step.done(self):
+            self._enter(step.next)
+            return
+        limit = step.timeout(self)
+        if limit is not None and now - self.entered_at > limit:
+            self._fail(f"no {step.what} after {limit:.0f} s")
+
+    def _drive_command(self, step: Step) -> None:
+        p = self.pending
+        planner = self.mission.planner
+        timeout = planner.command_timeout_s
+        if p.accepted_at is not None:
+            # accepted: give the vehicle time to show it (mode in the heartbeat, armed flag)
+            confirmed = step.confirmed or step.done
+            if not confirmed(self) and self.now - p.accepted_at > 2 * timeout:
+                self._retry(p, "accepted but not carried out", fresh=True)
+            return
+        if p.refused_at is not None:
+            if self.now - p.refused_at > timeout:
+                self._retry(p, "refused", fresh=True)
+            return
+        if self.now - p.sent_at > timeout:
+            if p.transmissions >= planner.command_retries:
+                self._fail(f"no COMMAND_ACK for command {p.command} after "
+                           f"{p.transmissions + 1} transmissions")
+                return
+            p.transmissions += 1
+            p.sent_at = self.now
+            self._command(p.command, p.params, confirmation=p.transmissions)
+
+    def _retry(self, p: _Pending, why: str, fresh: bool) -> None:
+        if p.attempts > self.mission.planner.command_retries:
+            self._fail(f"command {p.command} {why} {p.attempts} times")
+            return
+        p.attempts += 1
+        p.transmissions = 0
+        p.sent_at = self.now
+        p.accepted_at = p.refused_at = None
+        self.accepted = False
+        self._command(p.command, p.params)
+
+    # ------------------------------------------------------------ receiving
+    def handle(self, msg, now: float) -> None:
+        """One message from this vehicle."""
+        self.now = now
+        handler = _HANDLERS.get(msg.get_type())
+        if handler is not None:
+            handler(self, msg)
+
+    def _on_heartbeat(self, msg) -> None:
+        if self.state is State.LOST:
+            self.log(f"UAV {self.sysid}: heard again after being lost; it stays out of the search")
+            self.state = State.FAILED
+            if msg.base_mode & ML.MAV_MODE_FLAG_SAFETY_ARMED:
+                self.command_once(ML.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+        self.last_heartbeat = self.now
+        self.custom_mode = msg.custom_mode
+        self.armed = bool(msg.base_mode & ML.MAV_MODE_FLAG_SAFETY_ARMED)
+        self.system_status = msg.system_status
+
+    def _on_ack(self, msg) -> None:
+        p = self.pending
+        result = _RESULTS.get(msg.result, str(msg.result))
+        if p is None or msg.command != p.command:
+            if msg.result != ML.MAV_RESULT_ACCEPTED and msg.command not in (
+                    ML.MAV_CMD_SET_MESSAGE_INTERVAL, ML.MAV_CMD_REQUEST_MESSAGE):
+                self.log(f"UAV {self.sysid}: command {msg.command} {result}")
+            return
+        if msg.result == ML.MAV_RESULT_ACCEPTED:
+            if p.accepted_at is None:
+                p.accepted_at = self.now
+            self.accepted = True
+        elif msg.result == ML.MAV_RESULT_IN_PROGRESS:
+            p.sent_at = self.now
+        elif msg.result in _REFUSED:
+            if p.refused_at is None:
+                text = f": {self.last_text}" if self.last_text else ""
+                self.log(f"UAV {self.sysid}: {SEQUENCE[self.state].what} refused ({result}){text}")
+                p.refused_at = self.now
+        else:
+            self._fail(f"command {p.command} {result}")
+
+    def _on_local(self, msg) -> None:
+        self.local = (msg.x, msg.y, msg.z)
+
+    def _on_global(self, msg) -> None:
+        self.latlon = LatLon(msg.lat * 1e-7, msg.lon * 1e-7)
+        self.relative_alt = msg.relative_alt / 1000.0
+
+    def _on_origin(self, msg) -> None:
+        origin = LatLon(msg.latitude * 1e-7, msg.longitude * 1e-7)
+        if self.origin is not None and origin != self.origin:
+            self.log(f"UAV {self.sysid}: EKF origin moved; targets follow the new one")
+        self.origin = origin
+
+    def _on_ekf(self, msg) -> None:
+        self.ekf_flags = msg.flags
+
+    def _on_sys_status(self, msg) -> None:
+        bit = ML.MAV_SYS_STATUS_PREARM_CHECK
+        self.prearm_ok = bool(msg.onboard_control_sensors_present & bit
+                              and msg.onboard_control_sensors_health & bit)
+
+    def _on_ext_state(self, msg) -> None:
+        self.landed_state = msg.landed_state
+
+    def _on_text(self, msg) -> None:
+        text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
+        self.last_text = text.rstrip("\x00")
+        self.log(f"UAV {self.sysid} says: {self.last_text}")
+
+    def _on_target(self, msg) -> None:
+        self.target_echo = (msg.x, msg.y, msg.z)
+
+    def distance_to_local(self, north: float, east: float) -> float:
+        if self.local is None:
+            return math.inf
+        return math.hypot(self.local[0] - north, self.local[1] - east)
+
+
+_HANDLERS = {
+    "HEARTBEAT": VehicleLink._on_heartbeat,
+    "COMMAND_ACK": VehicleLink._on_ack,
+    "LOCAL_POSITION_NED": VehicleLink._on_local,
+    "GLOBAL_POSITION_INT": VehicleLink._on_global,
+    "GPS_GLOBAL_ORIGIN": VehicleLink._on_origin,
+    "EKF_STATUS_REPORT": VehicleLink._on_ekf,
+    "SYS_STATUS": VehicleLink._on_sys_status,
+    "EXTENDED_SYS_STATE": VehicleLink._on_ext_state,
+    "STATUSTEXT": VehicleLink._on_text,
+    "POSITION_TARGET_LOCAL_NED": VehicleLink._on_target,
+    # seen and deliberately not used by the sequence
+    "HOME_POSITION": None,
+    "ATTITUDE": None,
+    "VFR_HUD": None,
+    "PARAM_VALUE": None,
+}

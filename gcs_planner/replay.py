@@ -1,0 +1,390 @@
+"""Replay a mission log: rebuild what happened, score it, re-decide it.
+
+`read_log(path)` reads a tlog with pymavlink's `mavlogfile` (our dialect's codec swapped in)
+into a `Timeline`: per vehicle its track, mode changes, scans and the targets it was sent,
+plus the planner's decision journal (SEARCH_DECISION), confirmations (SEARCH_TARGET) and
+mission header (SEARCH_MISSION). Times are the log's own timestamps.
+
+`record_of(timeline)` turns the journal back into the `MissionRecord` the live run built, so
+`summary.summarize` gives the live run's summary, field for field. A log without a journal
+(recorded by another tool, or a planner that is not ours) still gives tracks and coverage:
+each vehicle's scans are taken as its steps, in order.
+
+`redecide(timeline, mission)` feeds fresh agents the logged scans batch by batch through the
+same `batch.share_and_decide` the planner used, and compares every decision with the target
+the log shows was sent.
+
+A log cut short replays up to its last whole record, with a warning saying where; a file
+that holds no MAVLink packets with plausible timestamps is rejected (`LogError`).
+"""
+
+from __future__ import annotations
+
+import os
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from gcs_planner.acoapf.agent import Rule
+from gcs_planner.batch import share_and_decide
+from gcs_planner.headless import make_agents
+from gcs_planner.record import MissionRecord, ScanRecord, VehicleRecord
+from gcs_planner.reports import observation, threat_from_report
+from gcs_planner.runtime import GCS_SYSID
+from swarm_common import SwarmError
+from swarm_common.dialect import mavlink
+from swarm_common.geo import LatLon
+from swarm_common.grid import Cell, GridFrame, VehicleFrame
+from swarm_common.mission import Grid, Mission, Origin
+
+__all__ = ["Divergence", "LogError", "Timeline", "read_log", "record_of", "redecide"]
+
+ML = mavlink()
+_PLAUSIBLE = (315532800.0, 4102444800.0)  # 1980 .. 2100
+_SNIFF_BYTES = 65536
+
+
+class LogError(SwarmError):
+    """The file is not a readable MAVLink tlog."""
+
+
+@dataclass
+class Header:
+    """What SEARCH_MISSION (or a mission file) says about the mission flown."""
+
+    name: str
+    cols: int
+    rows: int
+    cell_size: float
+    sensor_radius: float
+    d_min: float
+    steps: int
+    seed: int
+    case: int
+    origin: LatLon
+    mission_hash: int | None = None
+
+
+@dataclass
+class Scan:
+    t: float
+    sysid: int
+    seq: int
+    cell: Cell
+    radius: float
+    detections: tuple[Cell, ...]
+    threats: tuple  # (ident, lat_e7, lon_e7, radius)
+
+
+@dataclass
+class Timeline:
+    path: str
+    header: Header | None = None
+    first_t: float | None = None
+    last_t: float | None = None
+    messages: int = 0
+    bad: int = 0
+    warnings: list[str] = field(default_factory=list)
+    origins: dict[int, LatLon] = field(default_factory=dict)
+    tracks: dict[int, list[tuple[float, float, float, float]]] = field(
+        default_factory=lambda: defaultdict(list))  # t, lat, lon, relative alt
+    modes: dict[int, list[tuple[float, str, bool]]] = field(
+        default_factory=lambda: defaultdict(list))
+    scans: dict[tuple[int, int], Scan] = field(default_factory=dict)
+    scan_order: list[tuple[int, int]] = field(default_factory=list)
+    # entries below carry the message's index in the log, so "sent after" is exact
+    targets: dict[int, list[tuple[int, float, float, float]]] = field(
+        default_factory=lambda: defaultdict(list))  # index, north, east, down
+    journal: list[tuple[int, object]] = field(default_factory=list)
+    confirmations: list[tuple[int, int, Cell, float]] = field(default_factory=list)
+    vehicles: set[int] = field(default_factory=set)
+
+
+# ---------------------------------------------------------------------------- reading
+
+def _open(path: Path):
+    from pymavlink import mavutil
+
+    log = mavutil.mavlogfile(str(path), robust_parsing=True)
+    log.first_byte = False  # do not let pymavlink swap our codec for its default dialect
+    codec = ML.MAVLink(log, srcSystem=GCS_SYSID, srcComponent=0)
+    codec.robust_parsing = True
+    log.mav = codec
+    return log
+
+
+def read_log(path: str | Path) -> Timeline:
+    """Read a tlog into a Timeline. Raises LogError if it is not one."""
+    path = Path(path)
+    try:
+        size = os.path.getsize(path)
+    except OSError as exc:
+        raise LogError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if size == 0:
+        raise LogError(f"{path}: empty file, not a tlog")
+    log = _open(path)
+    tl = Timeline(path=str(path))
+    good_end = 0
+    pending: dict[tuple[int, int], dict] = {}
+    threats: dict[tuple[int, int], dict[int, tuple]] = defaultdict(dict)
+    last_mode: dict[int, tuple[int, bool]] = {}
+    try:
+        while True:
+            msg = log.recv_msg()
+            if msg is None:
+                break
+            if msg.get_type() == "BAD_DATA":
+                tl.bad += 1
+                if tl.messages == 0 and log.f.tell() > _SNIFF_BYTES:
+                    break
+                continue
+            t = msg._timestamp
+            if not (_PLAUSIBLE[0] <= t <= _PLAUSIBLE[1]):
+                tl.bad += 1
+                continue
+            tl.messages += 1
+            good_end = log.f.tell()
+            if tl.first_t is None:
+                tl.first_t = t
+            tl.last_t = t
+            _take(tl, msg, t, pending, threats, last_mode)
+    finally:
+        log.close()
+    if tl.messages == 0:
+        raise LogError(f"{path}: not a MAVLink tlog (no packet with a plausible timestamp in "
+                       f"{min(size, max(good_end, _SNIFF_BYTES))} bytes)")
+    if size - good_end > 0:
+        tl.warnings.append(f"{path}: the log ends {size - good_end} bytes after its last whole "
+                           f"record (byte {good_end}, t = {tl.last_t - tl.first_t:.1f} s); "
+                           "replayed up to there")
+    return tl
+
+
+def _take(tl: Timeline, msg, t: float, pending, threats, last_mode) -> None:
+    src = msg.get_srcSystem()
+    kind = msg.get_type()
+    if src == GCS_SYSID:
+        if kind == "SEARCH_MISSION" and tl.header is None:
+            name = msg.name if isinstance(msg.name, str) else msg.name.decode(errors="replace")
+            tl.header = Header(name=name.rstrip("\x00"), cols=msg.cols, rows=msg.rows,
+                               cell_size=msg.cell_size, sensor_radius=msg.sensor_radius,
+                               d_min=msg.d_min, steps=msg.steps, seed=msg.seed,
+                               case=msg.search_case,
+                               origin=LatLon(msg.origin_lat * 1e-7, msg.origin_lon * 1e-7),
+                               mission_hash=msg.mission_hash)
+        elif kind == "SEARCH_DECISION":
+            tl.journal.append((tl.messages, msg))
+        elif kind == "SEARCH_TARGET":
+            tl.confirmations.append((msg.step, msg.uav_sysid, (msg.cell_x, msg.cell_y),
+                                     msg.probability))
+        elif kind == "SET_POSITION_TARGET_LOCAL_NED":
+            tl.targets[msg.target_system].append((tl.messages, msg.x, msg.y, msg.z))
+        return
+    if kind == "HEARTBEAT":
+        if msg.type == ML.MAV_TYPE_GCS:
+            return
+        tl.vehicles.add(src)
+        armed = bool(msg.base_mode & ML.MAV_MODE_FLAG_SAFETY_ARMED)
+        if last_mode.get(src) != (msg.custom_mode, armed):
+            last_mode[src] = (msg.custom_mode, armed)
+            from gcs_planner.protocol.vehicle import COPTER_MODES
+
+            tl.modes[src].append((t, COPTER_MODES.get(msg.custom_mode, str(msg.custom_mode)),
+                                  armed))
+    elif kind == "GLOBAL_POSITION_INT":
+        tl.tracks[src].append((t, msg.lat * 1e-7, msg.lon * 1e-7, msg.relative_alt / 1000.0))
+    elif kind == "GPS_GLOBAL_ORIGIN":
+        tl.origins[src] = LatLon(msg.latitude * 1e-7, msg.longitude * 1e-7)
+    elif kind == "SEARCH_THREAT":
+        threats[(src, msg.scan_seq)][msg.threat_id] = (msg.threat_id, msg.lat, msg.lon,
+                                                       msg.radius)
+    elif kind == "SEARCH_SCAN":
+        key = (src, msg.scan_seq)
+        if key in tl.scans or not (msg.parts >= 1 and msg.part < msg.parts):
+            return
+        parts = pending.setdefault(key, {})
+        parts[msg.part] = msg
+        if len(parts) < msg.parts:
+            return
+        del pending[key]
+        dets = []
+        for p in parts.values():
+            n = min(p.det_count, 40)
+            dets += [(msg.cell_x + dx, msg.cell_y + dy)
+                     for dx, dy in zip(p.det_dx[:n], p.det_dy[:n], strict=True)]
+        found = threats.pop(key, {})
+        tl.scans[key] = Scan(t=t, sysid=src, seq=msg.scan_seq, cell=(msg.cell_x, msg.cell_y),
+                             radius=float(msg.radius), detections=tuple(dets),
+                             threats=tuple(found[k] for k in sorted(found)))
+        tl.scan_order.append(key)
+
+
+# ---------------------------------------------------------------------------- the record
+
+def header_of(mission: Mission, seed: int | None = None, case: int | None = None) -> Header:
+    return Header(name=mission.name, cols=mission.grid.cols, rows=mission.grid.rows,
+                  cell_size=mission.grid.cell_size, sensor_radius=mission.sensor.radius,
+                  d_min=mission.acoapf.d_min, steps=mission.steps,
+                  seed=seed if seed is not None else 0,
+                  case=case if case is not None else mission.case,
+                  origin=LatLon(mission.origin.lat, mission.origin.lon))
+
+
+def grid_of(h: Header) -> GridFrame:
+    return GridFrame(Grid(cols=h.cols, rows=h.rows, cell_size=h.cell_size),
+                     Origin(lat=h.origin.lat, lon=h.origin.lon, alt=0.0))
+
+
+def effective_header(tl: Timeline, mission: Mission | None) -> Header:
+    if mission is not None:
+        logged = tl.header
+        return header_of(mission, seed=logged.seed if logged else 0,
+                         case=logged.case if logged else mission.case)
+    if tl.header is None:
+        raise LogError(f"{tl.path}: the log has no SEARCH_MISSION record; give --mission to "
+                       "say which grid it flew")
+    return tl.header
+
+
+def record_of(tl: Timeline, mission: Mission | None = None) -> MissionRecord:
+    """The live run's MissionRecord, rebuilt from the log."""
+    h = effective_header(tl, mission)
+    rec = MissionRecord(name=h.name, cols=h.cols, rows=h.rows, cell_size=h.cell_size,
+                        d_min=h.d_min, steps=h.steps, seed=h.seed, case=h.case)
+    sysids = sorted({u.sysid for u in mission.uavs} if mission is not None else
+                    tl.vehicles | {m.uav_sysid for _, m in tl.journal})
+    for s in sysids:
+        rec.vehicles[s] = VehicleRecord(sysid=s)
+    if tl.journal:
+        for _, m in tl.journal:
+            v = rec.vehicles.setdefault(m.uav_sysid, VehicleRecord(sysid=m.uav_sysid))
+            if m.rule == Rule.LOST:
+                v.lost_step = m.step
+                continue
+            scan = tl.scans.get((m.uav_sysid, m.scan_seq))
+            cell = (m.from_x, m.from_y)
+            v.path.append(cell)
+            radius = scan.radius if scan is not None else h.sensor_radius
+            rec.scans.append(ScanRecord(m.step, m.uav_sysid, cell, radius))
+            if m.rule != Rule.END:
+                v.rules.append(int(m.rule))
+        rec.confirmations = [(step, s, cell) for step, s, cell, _ in tl.confirmations]
+    else:
+        # no journal: every scan is a step of its vehicle, in the order they were taken
+        count: dict[int, int] = defaultdict(int)
+        for key in tl.scan_order:
+            scan = tl.scans[key]
+            v = rec.vehicles.setdefault(scan.sysid, VehicleRecord(sysid=scan.sysid))
+            step = count[scan.sysid]
+            count[scan.sysid] += 1
+            if step > h.steps:
+                continue
+            v.path.append(scan.cell)
+            rec.scans.append(ScanRecord(step, scan.sysid, scan.cell, scan.radius))
+    return rec
+
+
+def tracks_xy(tl: Timeline, mission: Mission | None = None) -> dict[int, list[tuple]]:
+    """Each vehicle's flown track in mission-frame metres: (t, x, y, alt)."""
+    grid = grid_of(effective_header(tl, mission))
+    return {s: [(t, *grid.xy_of_latlon(LatLon(lat, lon)), alt) for t, lat, lon, alt in pts]
+            for s, pts in tl.tracks.items()}
+
+
+# ---------------------------------------------------------------------------- re-deciding
+
+@dataclass(frozen=True)
+class Divergence:
+    sysid: int
+    step: int
+    expected: Cell  # what today's agents decide
+    logged: Cell  # what the log shows was sent
+    what: str = "target"
+
+    def __str__(self) -> str:
+        return (f"first divergence: UAV {self.sysid} at step {self.step}: today's agent "
+                f"chooses cell {self.expected}, the log's {self.what} is cell {self.logged}")
+
+
+@dataclass
+class RedecideResult:
+    decisions: int
+    divergence: Divergence | None
+
+
+def _sent_cell(tl: Timeline, grid: GridFrame, sysid: int, after: int) -> Cell | None:
+    """The cell of the first position target sent to `sysid` after log message `after`."""
+    origin = tl.origins.get(sysid)
+    if origin is None:
+        return None
+    frame = VehicleFrame(grid, origin)
+    for index, north, east, _ in tl.targets.get(sysid, ()):
+        if index > after:
+            return frame.cell_of_local(north, east)
+    return None
+
+
+def redecide(tl: Timeline, mission: Mission, *, seed: int | None = None) -> RedecideResult:
+    """Re-run fresh agents on the logged scans; compare with the logged targets."""
+    if not tl.journal:
+        raise LogError(f"{tl.path}: no decision journal (SEARCH_DECISION) to re-decide")
+    h = effective_header(tl, mission)
+    seed = h.seed if seed is None else seed
+    grid = GridFrame(mission.grid, mission.origin)
+    agents = {a.sysid: a for a in make_agents(mission, seed)}
+    cells = {u.sysid: u.cell for u in mission.uavs}
+    claims: dict[int, Cell | None] = dict.fromkeys(cells)
+    steps = dict.fromkeys(cells, 0)
+    active = set(cells)
+    comm = mission.acoapf.comm_range / mission.grid.cell_size
+    share = mission.acoapf.share == "observations"
+    batches: list[list[tuple[int, object]]] = []
+    for entry in tl.journal:
+        if batches and batches[-1][0][1].batch == entry[1].batch:
+            batches[-1].append(entry)
+        else:
+            batches.append([entry])
+    count = 0
+    for batch in batches:
+        lost = [m for _, m in batch if m.rule == Rule.LOST]
+        for m in lost:
+            active.discard(m.uav_sysid)
+        members = [(t, m) for t, m in batch if m.rule != Rule.LOST and m.uav_sysid in active]
+        if not members:
+            continue
+        scans = {}
+        for _, m in members:
+            scan = tl.scans.get((m.uav_sysid, m.scan_seq))
+            if scan is None:
+                raise LogError(f"{tl.path}: UAV {m.uav_sysid}'s scan {m.scan_seq} used at step "
+                               f"{m.step} is not in the log")
+            threats = tuple(threat_from_report(grid, *th) for th in scan.threats)
+            scans[m.uav_sysid] = observation(m.uav_sysid, scan.cell, scan.radius,
+                                             scan.detections, threats)
+            cells[m.uav_sysid], claims[m.uav_sysid] = scan.cell, None
+            steps[m.uav_sysid] = m.step
+        result = share_and_decide(
+            agents={s: agents[s] for s in sorted(active)}, steps={s: steps[s] for s in active},
+            cells={s: cells[s] for s in active}, claims={s: claims[s] for s in active},
+            scans=scans, last_step=h.steps, comm_range_cells=comm, share=share)
+        for t, m in members:
+            d = result.decisions.get(m.uav_sysid)
+            if d is None:
+                if m.rule != Rule.END:
+                    return RedecideResult(count, Divergence(m.uav_sysid, m.step, cells[
+                        m.uav_sysid], (m.to_x, m.to_y), "journal decision (agent ended)"))
+                continue
+            count += 1
+            sent = _sent_cell(tl, grid, m.uav_sysid, t)
+            logged = sent if sent is not None else (m.to_x, m.to_y)
+            if d.cell != logged:
+                return RedecideResult(count, Divergence(m.uav_sysid, m.step, d.cell, logged,
+                                                        "target" if sent else "journal entry"))
+            claims[m.uav_sysid] = d.cell
+            steps[m.uav_sysid] = m.step + 1
+    return RedecideResult(count, None)
+
+
+def flown_seconds(tl: Timeline) -> float:
+    return 0.0 if tl.first_t is None else tl.last_t - tl.first_t
+

@@ -1,0 +1,52 @@
+"""Re-emit a log's vehicle traffic to a MAVLink endpoint at X times the recorded pace.
+
+What pymavlink's mavplayback.py does, without its window: every packet that a vehicle sent
+(not the ground station's own) goes out on the link when its turn comes, so MAVProxy or
+QGroundControl listening there watches the mission again.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from gcs_planner.replay import _PLAUSIBLE, _open
+from gcs_planner.runtime import GCS_SYSID
+from gcs_planner.transport import open_link
+
+__all__ = ["play"]
+
+
+def play(path: str | Path, url: str, speed: float = 1.0, *,
+         clock: Callable[[], float] = time.monotonic,
+         sleep: Callable[[float], None] = time.sleep,
+         log: Callable[[str], None] = print) -> int:
+    """Send the log's vehicle packets to `url`; return how many were sent."""
+    link = open_link(url)
+    reader = _open(Path(path))
+    sent = 0
+    start_log = None
+    start = clock()
+    try:
+        while True:
+            msg = reader.recv_msg()
+            if msg is None:
+                break
+            if msg.get_type() == "BAD_DATA" or msg.get_srcSystem() == GCS_SYSID:
+                continue
+            t = msg._timestamp
+            if not _PLAUSIBLE[0] <= t <= _PLAUSIBLE[1]:
+                continue
+            if start_log is None:
+                start_log = t
+            wait = start + (t - start_log) / speed - clock()
+            if wait > 0:
+                sleep(wait)
+            link.send(bytes(msg.get_msgbuf()))
+            sent += 1
+    finally:
+        reader.close()
+        link.close()
+    log(f"sent {sent} packets to {url} in {clock() - start:.1f} s")
+    return sent

@@ -1,0 +1,296 @@
+"""The ground station's core: links in, vehicles and agents in the middle, links out.
+
+Sans-IO and clock-free: `receive(link_id, data, now)` takes bytes that arrived on a link,
+`tick(now)` runs everything time-driven, `outgoing()` drains the bytes to send, each tagged
+with its link. `gcs_planner.live` wires it to sockets and the wall clock,
+`gcs_planner.lockstep` to in-memory links and a fake clock. It works on a mission without
+ground truth; it knows the world only through what arrives over MAVLink.
+
+Dispatch is by source system id. A mission UAV is bound to the link its heartbeats come
+in on (several UAVs may share one link); a system id not in the mission is logged once and
+never commanded; garbage and malformed packets are logged, never raised.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from gcs_planner.headless import make_agents
+from gcs_planner.protocol.vehicle import FINAL, State, VehicleLink
+from gcs_planner.record import MissionRecord
+from gcs_planner.reports import threat_from_report
+from gcs_planner.search import CompletedScan, Outputs, Search, Slot
+from swarm_common.dialect import mavlink, new_codec
+from swarm_common.grid import Cell, GridFrame
+from swarm_common.mission import Mission
+
+__all__ = ["GCS_COMPID", "GCS_SYSID", "Runtime"]
+
+ML = mavlink()
+GCS_SYSID = 255
+GCS_COMPID = ML.MAV_COMP_ID_MISSIONPLANNER
+
+
+@dataclass
+class _Link:
+    ident: int
+    name: str
+    codec: object
+    last_heartbeat: float | None = None
+    announced: bool = False
+    garbage: int = 0
+
+
+@dataclass
+class _Parts:
+    msgs: dict[int, object] = field(default_factory=dict)
+    threats: dict[int, object] = field(default_factory=dict)
+
+
+class Runtime:
+    """Every vehicle of one mission, their agents, and the decision loop between them."""
+
+    def __init__(self, mission: Mission, seed: int, *, log: Callable[[str], None],
+                 on_traffic: Callable[[float, bytes], None] | None = None):
+        if mission.truth is not None:
+            mission = mission.without_truth()  # the planner never sees the ground truth
+        self.mission = mission
+        self.seed = seed
+        self.log = log
+        self.on_traffic = on_traffic
+        self.grid = GridFrame(mission.grid, mission.origin)
+        self.record = MissionRecord.for_mission(mission, seed)
+        self.links: dict[int, _Link] = {}
+        self._out: list[tuple[int, bytes]] = []
+        self._unknown: set[int] = set()
+        self.vehicles: dict[int, VehicleLink] = {}
+        self.vehicle_link: dict[int, int] = {}
+        self._parts: dict[int, dict[int, _Parts]] = {}
+        self.now = 0.0
+        self.interrupted: str | None = None
+        # each vehicle's reported positions, (t, lat, lon, height) as the tlog stores them
+        self.tracks: dict[int, list[tuple[float, float, float, float]]] = {}
+        agents = {a.sysid: a for a in make_agents(mission, seed)}
+        self.search = Search(mission=mission, grid=self.grid, record=self.record,
+                             out=Outputs(fly_to=self._fly_to, trigger_scan=self._trigger_scan,
+                                         journal=self._journal, confirmed=self._confirmed,
+                                         end=self._end, log=log))
+        for u in sorted(mission.uavs, key=lambda u: u.sysid):
+            v = VehicleLink(sysid=u.sysid, mission=mission, log=log,
+                            end_action=mission.planner.end_action)
+            self.vehicles[u.sysid] = v
+            self.search.add(Slot(sysid=u.sysid, agent=agents[u.sysid], link=v, cell=u.cell,
+                                 target=u.cell))
+            self._parts[u.sysid] = {}
+
+    # ------------------------------------------------------------------ links
+    def add_link(self, ident: int, name: str) -> None:
+        self.links[ident] = _Link(ident, name, new_codec(GCS_SYSID, GCS_COMPID))
+
+    def _send(self, link_id: int, msg) -> None:
+        link = self.links[link_id]
+        data = msg.pack(link.codec)
+        link.codec.seq = (link.codec.seq + 1) % 256
+        self._out.append((link_id, data))
+        if self.on_traffic is not None:
+            self.on_traffic(self.now, data)
+
+    def _send_to(self, sysid: int, msg) -> None:
+        link_id = self.vehicle_link.get(sysid)
+        if link_id is not None:
+            self._send(link_id, msg)
+
+    def outgoing(self) -> list[tuple[int, bytes]]:
+        out, self._out = self._out, []
+        return out
+
+    # ------------------------------------------------------------------ receiving
+    def receive(self, link_id: int, data: bytes, now: float) -> None:
+        """Bytes that arrived on a link. Never raises on what the network sends."""
+        self.now = now
+        link = self.links[link_id]
+        try:
+            msgs = link.codec.parse_buffer(data) or []
+        except Exception as exc:  # malformed input must never stop the ground station
+            link.garbage += 1
+            self._garbage(link, f"undecodable packet ({exc.__class__.__name__}: {exc})")
+            return
+        for msg in msgs:
+            if msg.get_type() == "BAD_DATA":
+                link.garbage += 1
+                self._garbage(link, f"{len(msg.get_msgbuf())} bytes of bad data "
+                                    f"({getattr(msg, 'reason', '')})")
+                continue
+            if self.on_traffic is not None:
+                self.on_traffic(now, bytes(msg.get_msgbuf()))
+            try:
+                self._dispatch(link_id, msg)
+            except (ValueError, TypeError, KeyError, OverflowError) as exc:
+                self.log(f"link {link.name}: malformed {msg.get_type()} from system "
+                         f"{msg.get_srcSystem()}: {exc}")
+
+    def _garbage(self, link: _Link, what: str) -> None:
+        if link.garbage <= 3 or link.garbage % 100 == 0:
+            self.log(f"link {link.name}: ignoring {what} (#{link.garbage})")
+
+    def _dispatch(self, link_id: int, msg) -> None:
+        src = msg.get_srcSystem()
+        v = self.vehicles.get(src)
+        mtype = msg.get_type()
+        if v is None:
+            if src != GCS_SYSID and src not in self._unknown:
+                self._unknown.add(src)
+                kind = ("another ground station" if mtype == "HEARTBEAT"
+                        and msg.type == ML.MAV_TYPE_GCS else "not in the mission")
+                self.log(f"link {self.links[link_id].name}: system {src} is {kind}; "
+                         "it is never commanded")
+            return
+        if msg.get_srcComponent() != v.compid and mtype != "STATUSTEXT":
+            return  # another component of that vehicle (camera, gimbal ...)
+        if mtype == "HEARTBEAT":
+            if msg.type == ML.MAV_TYPE_GCS:
+                return
+            if self.vehicle_link.get(src) != link_id:
+                if src in self.vehicle_link:
+                    self.log(f"UAV {src}: now heard on link {self.links[link_id].name}")
+                self.vehicle_link[src] = link_id
+            link = self.links[link_id]
+            if not link.announced:
+                link.announced = True
+                self._send(link_id, self._mission_message())
+        elif mtype == "GLOBAL_POSITION_INT":
+            t = round(self.now * 1e6) / 1e6  # the tlog's microseconds
+            self.tracks.setdefault(src, []).append(
+                (t, msg.lat * 1e-7, msg.lon * 1e-7, msg.relative_alt / 1000.0))
+        elif mtype == "SEARCH_SCAN":
+            self._on_scan(src, msg)
+            return
+        elif mtype == "SEARCH_THREAT":
+            self._on_threat(src, msg)
+            return
+        v.handle(msg, self.now)
+
+    # ------------------------------------------------------------------ scans
+    def _on_threat(self, sysid: int, msg) -> None:
+        if not (msg.radius > 0 and math.isfinite(msg.radius)):
+            raise ValueError(f"threat radius {msg.radius}")
+        t = threat_from_report(self.grid, msg.threat_id, msg.lat, msg.lon, msg.radius)
+        self._pending(sysid, msg.scan_seq).threats[msg.threat_id] = t
+
+    def _pending(self, sysid: int, seq: int) -> _Parts:
+        parts = self._parts[sysid]
+        if seq not in parts:
+            parts[seq] = _Parts()
+            for old in [s for s in parts if (seq - s) % 65536 > 16 and s != seq]:
+                del parts[old]
+        return parts[seq]
+
+    def _on_scan(self, sysid: int, msg) -> None:
+        radius_cells = msg.radius / self.grid.cell_size
+        if not (math.isfinite(msg.radius) and 0 < radius_cells <= 127):
+            raise ValueError(f"scan radius {msg.radius}")
+        if not self.grid.contains((msg.cell_x, msg.cell_y)):
+            raise ValueError(f"scan cell ({msg.cell_x}, {msg.cell_y}) outside the grid")
+        if not (msg.parts >= 1 and msg.part < msg.parts and msg.det_count <= 40):
+            raise ValueError(f"scan part {msg.part}/{msg.parts}, {msg.det_count} detections")
+        pending = self._pending(sysid, msg.scan_seq)
+        pending.msgs[msg.part] = msg
+        if len(pending.msgs) < msg.parts:
+            return
+        detections: list[Cell] = []
+        for part in pending.msgs.values():
+            for dx, dy in zip(part.det_dx[: part.det_count], part.det_dy[: part.det_count],
+                              strict=True):
+                if dx * dx + dy * dy > radius_cells * radius_cells + 1e-6:
+                    raise ValueError(f"detection offset ({dx}, {dy}) beyond the radius")
+                cell = (msg.cell_x + dx, msg.cell_y + dy)
+                if self.grid.contains(cell):
+                    detections.append(cell)
+        threats = tuple(pending.threats[k] for k in sorted(pending.threats))
+        del self._parts[sysid][msg.scan_seq]
+        self.search.scan_complete(sysid, CompletedScan(
+            seq=msg.scan_seq, cell=(msg.cell_x, msg.cell_y), radius=float(msg.radius),
+            detections=tuple(detections), threats=threats))
+
+    # ------------------------------------------------------------------ search outputs
+    def _fly_to(self, sysid: int, cell: Cell) -> None:
+        slot = self.search.slots[sysid]
+        north, east = slot.frame.local_of_cell(cell)
+        self.vehicles[sysid].fly_to(north, east, -self.mission.flight.altitude)
+
+    def _trigger_scan(self, sysid: int) -> None:
+        self.vehicles[sysid].command_once(ML.MAV_CMD_DO_DIGICAM_CONTROL, 0, 0, 0, 0, 1)
+
+    def _journal(self, sysid, batch, step, seq, frm, to, rule, coverage) -> None:
+        self.vehicles[sysid].send(ML.MAVLink_search_decision_message(
+            sysid, batch % 65536, step, seq % 65536, frm[0], frm[1], to[0], to[1], int(rule),
+            float(coverage)))
+
+    def _confirmed(self, sysid: int, step: int, cell: Cell, p: float) -> None:
+        self.log(f"UAV {sysid}: target confirmed at cell {cell} (step {step}, p = {p:.5f})")
+        self.vehicles[sysid].send(ML.MAVLink_search_target_message(sysid, step, cell[0], cell[1],
+                                                                   p))
+
+    def _end(self, sysid: int) -> None:
+        self.vehicles[sysid].end_search()
+
+    def _mission_message(self):
+        m = self.mission
+        return ML.MAVLink_search_mission_message(
+            m.fingerprint(), self.seed % 2**32, int(round(m.origin.lat * 1e7)),
+            int(round(m.origin.lon * 1e7)), m.grid.cell_size, m.sensor.radius, m.acoapf.d_min,
+            m.grid.cols,
+            m.grid.rows, m.steps, len(m.uavs), m.case, m.name.encode()[:16])
+
+    # ------------------------------------------------------------------ time
+    def tick(self, now: float) -> None:
+        self.now = now
+        for link in self.links.values():
+            if link.last_heartbeat is None or now - link.last_heartbeat >= 1.0:
+                link.last_heartbeat = now
+                self._send(link.ident, ML.MAVLink_heartbeat_message(
+                    ML.MAV_TYPE_GCS, ML.MAV_AUTOPILOT_INVALID, 0, 0, ML.MAV_STATE_ACTIVE, 3))
+        for v in self.vehicles.values():
+            v.tick(now)
+        if self.interrupted is None:
+            self.search.tick(now)
+        for sysid, v in self.vehicles.items():
+            if v.outbox:
+                msgs, v.outbox = v.outbox, []
+                for msg in msgs:
+                    self._send_to(sysid, msg)
+
+    def interrupt(self, action: str) -> None:
+        """Ctrl-C: every vehicle still up goes to `action` (RTL or LOITER); the search stops."""
+        self.interrupted = action
+        self.log(f"interrupted: sending every flying vehicle to {action}")
+        for v in self.vehicles.values():
+            if v.state not in FINAL:
+                v.end_search(action)
+
+    @property
+    def finished(self) -> bool:
+        return all(v.state in FINAL for v in self.vehicles.values())
+
+    # ------------------------------------------------------------------ status
+    def status(self) -> str:
+        parts = []
+        for sysid, v in self.vehicles.items():
+            slot = self.search.slots[sysid]
+            parts.append(f"{sysid}:{v.state.value}" + (f"@{slot.step}" if slot.step else ""))
+        confirmed = {c for _, _, c in self.record.confirmations}
+        return (f"round {self.search.round_step}/{self.mission.steps}  coverage "
+                f"{100 * self.search.coverage():5.1f} %  confirmed {len(confirmed)}  |  "
+                + " ".join(parts))
+
+    def tracks_xy(self) -> dict[int, list[tuple[float, float, float, float]]]:
+        """Reported positions in mission-frame metres: (t, x, y, height)."""
+        from swarm_common.geo import LatLon
+
+        return {s: [(t, *self.grid.xy_of_latlon(LatLon(lat, lon)), alt)
+                    for t, lat, lon, alt in pts] for s, pts in self.tracks.items()}
+
+    def landed_all(self) -> bool:
+        return all(v.state is State.DONE or not v.armed for v in self.vehicles.values())

@@ -1,0 +1,295 @@
+"""The live decision loop: rounds of ACOAPF decisions over vehicles that report asynchronously.
+
+Pure: it is told what arrived (`scan_complete`, vehicles' positions through `VehicleLink`)
+and what time it is, and it asks the runtime to send targets and journal entries through
+the `Outputs` it is given.
+
+How it works. Every UAV in the search has a step counter. Round k waits until every UAV at
+step k has arrived at its target cell (within arrive_radius, by its own LOCAL_POSITION_NED)
+and the scan of that cell has come in. Then the round is one *batch*, processed exactly as
+`gcs_planner.headless` processes a step: every agent takes its own scan and then those of
+the UAVs within communication range, in system-id order; then the UAVs decide in system-id
+order, each seeing the cells and claims of the neighbours in range; each target goes out
+as SET_POSITION_TARGET_LOCAL_NED in that vehicle's own frame, with a SEARCH_DECISION journal
+entry. So with no vehicle late, the live run makes the headless run's decisions.
+
+A round waits at most `round_timeout_s` for its slowest UAV (lost vehicles are dropped at
+once): then the others go on, and the late UAV decides on its own, in a batch of one, as
+soon as it is ready. A UAV at a cell with no scan in after a while, or told to hold its
+cell, is asked for one (MAV_CMD_DO_DIGICAM_CONTROL). A target not taken up (no echo within a
+metre, no motion towards it) is sent again.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gcs_planner.acoapf.agent import Agent, KnownThreat, Observation, Rule
+from gcs_planner.batch import share_and_decide
+from gcs_planner.protocol.vehicle import State, VehicleLink
+from gcs_planner.record import MissionRecord, ScanRecord
+from gcs_planner.reports import observation
+from swarm_common.grid import Cell, GridFrame, VehicleFrame, footprint_offsets
+from swarm_common.mission import Mission
+
+__all__ = ["CompletedScan", "Outputs", "Search", "Slot"]
+
+
+@dataclass(frozen=True)
+class CompletedScan:
+    """A SEARCH_SCAN with all its parts, and the threats reported with it."""
+
+    seq: int
+    cell: Cell
+    radius: float
+    detections: tuple[Cell, ...]
+    threats: tuple[KnownThreat, ...]
+
+
+@dataclass
+class Outputs:
+    """What the loop asks of the runtime."""
+
+    fly_to: Callable[[int, Cell], None]
+    trigger_scan: Callable[[int], None]
+    journal: Callable[..., None]  # (sysid, batch, step, scan_seq, from, to, rule, coverage)
+    confirmed: Callable[[int, int, Cell, float], None]  # sysid, step, cell, probability
+    end: Callable[[int], None]
+    log: Callable[[str], None]
+
+
+@dataclass
+class Slot:
+    """One UAV's place in the search."""
+
+    sysid: int
+    agent: Agent
+    link: VehicleLink
+    cell: Cell  # the cell of the last scan taken in
+    target: Cell  # where it was last sent
+    step: int = 0
+    claim: Cell | None = None  # set while flying to a decided cell
+    last_seq: int = -1
+    scan: CompletedScan | None = None
+    sent_at: float | None = None
+    sent_distance: float = math.inf
+    target_ok: bool = False
+    resends: int = 0
+    arrived_at: float | None = None
+    scan_asked_at: float | None = None
+    done: bool = False
+    active: bool = True
+    frame: VehicleFrame | None = None
+
+
+@dataclass
+class Search:
+    mission: Mission
+    grid: GridFrame
+    record: MissionRecord
+    out: Outputs
+    slots: dict[int, Slot] = field(default_factory=dict)
+    round_step: int = 0
+    round_started: float | None = None
+    batch: int = 0
+    started_at: float | None = None
+    _seen: np.ndarray | None = None
+    _seen_count: int = 0
+
+    # ------------------------------------------------------------------ inputs
+    def add(self, slot: Slot) -> None:
+        self.slots = dict(sorted({**self.slots, slot.sysid: slot}.items()))
+
+    def scan_complete(self, sysid: int, scan: CompletedScan) -> None:
+        s = self.slots.get(sysid)
+        if s is None or not s.active or s.done:
+            return
+        if scan.seq <= s.last_seq and not (s.last_seq - scan.seq > 30000):  # uint16 wrap
+            return
+        if scan.cell != s.target:
+            self.out.log(f"UAV {sysid}: scan {scan.seq} of cell {scan.cell} while bound for "
+                         f"{s.target}: not used")
+            return
+        s.scan = scan
+
+    def drop(self, sysid: int, why: str) -> None:
+        """A vehicle left the search (lost or failed): journal it, stop counting on it."""
+        s = self.slots.get(sysid)
+        if s is None or not s.active or s.done:
+            return
+        s.active = False
+        self.record.vehicles[sysid].lost_step = s.step
+        self.out.journal(sysid, self._next_batch(), s.step, max(s.last_seq, 0), s.cell, s.cell,
+                         Rule.LOST, s.agent.known_coverage())
+        self.out.log(f"UAV {sysid}: out of the search at step {s.step} ({why})")
+
+    # ------------------------------------------------------------------ helpers
+    def _next_batch(self) -> int:
+        b = self.batch
+        self.batch += 1
+        return b
+
+    def _searching(self, s: Slot) -> bool:
+        return s.active and not s.done and s.link.state is State.SEARCHING
+
+    def _position_ok(self, s: Slot) -> bool:
+        if s.frame is None or s.link.local is None:
+            return False
+        n, e = s.frame.local_of_cell(s.target)
+        return s.link.distance_to_local(n, e) <= self.mission.arrive_radius
+
+    def _ready(self, s: Slot) -> bool:
+        return self._searching(s) and s.scan is not None and self._position_ok(s)
+
+    def _send_target(self, s: Slot, now: float) -> None:
+        self.out.fly_to(s.sysid, s.target)
+        s.sent_at = now
+        s.target_ok = False
+        n, e = s.frame.local_of_cell(s.target)
+        s.sent_distance = s.link.distance_to_local(n, e)
+
+    # ------------------------------------------------------------------ the loop
+    def tick(self, now: float) -> None:
+        if self.started_at is None:
+            self.started_at = now
+        for s in self.slots.values():
+            if not (s.active and not s.done):
+                continue
+            if s.link.state in (State.LOST, State.FAILED):
+                self.drop(s.sysid, s.link.state.value)
+                continue
+            if s.link.state is not State.SEARCHING:
+                continue
+            if s.frame is None:
+                s.frame = VehicleFrame(self.grid, s.link.origin)
+                self._send_target(s, now)
+            self._upkeep(s, now)
+        self._rounds(now)
+
+    def _upkeep(self, s: Slot, now: float) -> None:
+        """Resend a target not taken up; ask for a scan that does not come."""
+        timeout = self.mission.planner.command_timeout_s
+        n, e = s.frame.local_of_cell(s.target)
+        if not s.target_ok:
+            echo = s.link.target_echo
+            moved = s.sent_distance - s.link.distance_to_local(n, e) > 1.0
+            if (echo is not None and math.hypot(echo[0] - n, echo[1] - e) < 1.0) or moved \
+                    or self._position_ok(s):
+                s.target_ok = True
+            elif s.sent_at is not None and now - s.sent_at > timeout:
+                s.resends += 1
+                if s.resends % 5 == 1:
+                    self.out.log(f"UAV {s.sysid}: target {s.target} not taken up, sending again")
+                self._send_target(s, now)
+        if self._position_ok(s) and s.scan is None:
+            if s.arrived_at is None:
+                s.arrived_at = now
+            asked = s.scan_asked_at if s.scan_asked_at is not None else s.arrived_at
+            if now - asked > 2 * timeout:
+                self.out.log(f"UAV {s.sysid}: at {s.target} but no scan came in; asking for one")
+                self.out.trigger_scan(s.sysid)
+                s.scan_asked_at = now
+        elif not self._position_ok(s):
+            s.arrived_at = None
+
+    def _rounds(self, now: float) -> None:
+        live = [s for s in self.slots.values() if s.active and not s.done]
+        # UAVs behind the round decide alone as soon as they are ready
+        for s in live:
+            if s.step < self.round_step and self._ready(s):
+                self._batch([s], now)
+        members = [s for s in live if s.step == self.round_step]
+        ready = [s for s in members if self._ready(s)]
+        if not ready:
+            return
+        if self.round_started is None:
+            self.round_started = now
+        waiting = [s for s in members if not self._ready(s)]
+        limit = self.mission.round_timeout_s
+        if self.round_step == 0:
+            limit += self.mission.planner.startup_timeout_s
+        if waiting and now - self.round_started <= limit:
+            return
+        if waiting:
+            self.out.log(f"round {self.round_step}: going on without UAV "
+                         f"{', '.join(str(s.sysid) for s in waiting)} after {limit:.0f} s")
+        self._batch(ready, now)
+        self.round_step += 1
+        self.round_started = now
+
+    def _batch(self, members: list[Slot], now: float) -> None:
+        """One batch: take the scans in, share them, then decide in system-id order."""
+        batch = self._next_batch()
+        obs: dict[int, Observation] = {}
+        seqs: dict[int, int] = {}
+        for s in members:
+            scan = s.scan
+            obs[s.sysid] = observation(s.sysid, scan.cell, scan.radius, scan.detections,
+                                       scan.threats)
+            seqs[s.sysid] = scan.seq
+            s.cell, s.claim, s.last_seq, s.scan = scan.cell, None, scan.seq, None
+            s.scan_asked_at = s.arrived_at = None
+            self.record.vehicles[s.sysid].path.append(scan.cell)
+            self.record.scans.append(ScanRecord(s.step, s.sysid, scan.cell, scan.radius))
+            self._mark_seen(scan)
+        active = {s.sysid: s for s in self.slots.values() if s.active}
+        result = share_and_decide(
+            agents={k: s.agent for k, s in active.items()},
+            steps={k: s.step for k, s in active.items()},
+            cells={k: s.cell for k, s in active.items()},
+            claims={k: s.claim for k, s in active.items()},
+            scans=obs, last_step=self.record.steps,
+            comm_range_cells=self.mission.acoapf.comm_range / self.mission.grid.cell_size,
+            share=self.mission.acoapf.share == "observations")
+        for step, sysid, cell, p in result.confirmations:
+            self.record.confirmations.append((step, sysid, cell))
+            self.out.confirmed(sysid, step, cell, p)
+        for sysid in result.ended:
+            s = self.slots[sysid]
+            s.done = True
+            self.out.journal(sysid, batch, s.step, seqs[sysid], s.cell, s.cell, Rule.END,
+                             s.agent.known_coverage())
+            self.out.end(sysid)
+        for sysid, d in result.decisions.items():
+            s = self.slots[sysid]
+            before = s.cell
+            self.record.vehicles[sysid].rules.append(int(d.rule))
+            self.out.journal(sysid, batch, s.step, seqs[sysid], before, d.cell, d.rule,
+                             s.agent.known_coverage())
+            s.step += 1
+            s.target, s.claim = d.cell, d.cell
+            self._send_target(s, now)
+            if d.cell == before:  # holding: no pass over a cell centre, so ask for the scan
+                self.out.trigger_scan(sysid)
+                s.scan_asked_at = now
+        goal = self.mission.planner.coverage_goal
+        if goal is not None and self.coverage() >= goal:
+            self.out.log(f"coverage goal {100 * goal:.1f} % reached: ending the search")
+            for s in self.slots.values():
+                if s.active and not s.done:
+                    s.done = True
+                    self.out.end(s.sysid)
+
+    # ------------------------------------------------------------------ reporting
+    def _mark_seen(self, scan: CompletedScan) -> None:
+        if self._seen is None:
+            self._seen = np.zeros(self.grid.shape, dtype=bool)
+        oi, oj = footprint_offsets(scan.radius, self.grid.cell_size)
+        i, j = oi + scan.cell[0], oj + scan.cell[1]
+        keep = (i >= 0) & (i < self.grid.cols) & (j >= 0) & (j < self.grid.rows)
+        i, j = i[keep], j[keep]
+        new = ~self._seen[i, j]
+        self._seen_count += int(np.count_nonzero(new))
+        self._seen[i[new], j[new]] = True
+
+    def coverage(self) -> float:
+        """Fraction of the area inside some scan taken in so far (Eq. 2)."""
+        return self._seen_count / self.grid.n_cells
+
+    @property
+    def finished(self) -> bool:
+        return all(not s.active or s.done for s in self.slots.values())
