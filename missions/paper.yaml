@@ -44,6 +44,9 @@ vehicle:                # the simulated copter
   accel: 2.5            # m/s^2 (WPNAV_ACCEL default 250 cm/s/s)
   climb_rate: 2.5       # m/s (WPNAV_SPEED_UP default 250 cm/s)
   ekf_ready_s: 5.0      # seconds from boot to a good EKF position, as on a real vehicle
+  descent_rate: 2.5     # m/s descent in GUIDED and RTL (WPNAV_SPEED_DN); same as the climb
+  rtl_altitude: 15.0    # m, RTL climbs to this first when lower (RTL_ALT default 1500 cm)
+  land_speed: 0.5       # m/s for the last 10 m of a landing (LAND_SPEED default 50 cm/s)
 
 acoapf:
   theta_max: 45.0       # maximum turning angle per step, degrees (paper)

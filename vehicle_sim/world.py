@@ -64,6 +64,8 @@ class World:
                 self.has_target[cell] = True
         self._threat_xyr = np.array([(t.x, t.y, t.radius) for t in truth.threats],
                                     dtype=float).reshape(-1, 3)
+        self._threat_list = tuple((float(t.x), float(t.y), float(t.radius))
+                                  for t in truth.threats)
         self._off_i, self._off_j = footprint_offsets(sensor.radius, grid.cell_size)
 
     @property
@@ -91,6 +93,12 @@ class World:
         d = np.hypot(self._threat_xyr[:, 0] - x, self._threat_xyr[:, 1] - y)
         seen = d - self._threat_xyr[:, 2] <= self.sensor.radius + 1e-9
         return tuple(int(k) for k in np.flatnonzero(seen))
+
+    def threats_at(self, x: float, y: float) -> tuple[int, ...]:
+        """Every threat whose disc holds (x, y), in index order (plain Python: called each
+        simulator tick, where a handful of discs is cheaper than a numpy call)."""
+        return tuple(k for k, (tx, ty, r) in enumerate(self._threat_list)
+                     if (tx - x) * (tx - x) + (ty - y) * (ty - y) < r * r)
 
     def threat_at(self, x: float, y: float) -> int | None:
         """The first threat whose disc holds (x, y), or None."""
