@@ -1,0 +1,105 @@
+"""`vehicle-sim`: start every UAV of a mission as a simulated ArduCopter on UDP.
+
+Thin: parse the arguments, load the mission, build the fleet and its links, run until
+SIGINT or SIGTERM, close everything, exit 0. A bad mission or bad usage exits 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from collections.abc import Sequence
+
+from swarm_common.mission import MissionError, load_mission
+from vehicle_sim import SimError
+
+__all__ = ["build_parser", "main"]
+
+EXAMPLES = """\
+examples:
+  vehicle-sim missions/paper.yaml --speedup 10
+      vehicle k (in system-id order) sends to udpout:127.0.0.1:14550+k; the ground station
+      listens there: gcs-planner run missions/paper.yaml, or one MAVProxy per vehicle:
+      mavproxy.py --master=udp:127.0.0.1:14550
+  vehicle-sim missions/paper.yaml --out udpout:127.0.0.1:14550
+      every vehicle on one shared link (a mesh radio), told apart by system id
+  vehicle-sim missions/paper.yaml --out udpin:127.0.0.1:14560 --out udpin:127.0.0.1:14561
+      one listening link per vehicle (give --out once per UAV)
+"""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="vehicle-sim",
+        description="Simulated ArduCopter-like UAVs with the mission's search sensor, "
+                    "speaking MAVLink over UDP. Runs until interrupted (Ctrl-C / SIGTERM).",
+        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("mission", help="mission file (YAML) with a truth section")
+    p.add_argument("--seed", type=int, default=1,
+                   help="seed of the sensor noise (same seed, same detections; default 1)")
+    p.add_argument("--speedup", type=float, default=1.0,
+                   help="simulated seconds per wall-clock second (default 1)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--port-base", type=int, default=14550, metavar="P",
+                       help="vehicle k sends to udpout:127.0.0.1:P+k (default 14550)")
+    where.add_argument("--out", action="append", metavar="URL",
+                       help="udpout:HOST:PORT or udpin:HOST:PORT; once for one shared link, "
+                            "or once per vehicle")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if not args.speedup > 0:
+        print(f"vehicle-sim: --speedup must be > 0, got {args.speedup}", file=sys.stderr)
+        return 2
+    try:
+        mission = load_mission(args.mission)
+        # imported here: building the dialect is not needed for --help or a bad mission
+        from vehicle_sim.fleet import Fleet
+        from vehicle_sim.server import Runner, links_for
+
+        fleet = Fleet(mission, seed=args.seed)
+        links = links_for(fleet, args.out, args.port_base)
+    except (MissionError, SimError) as exc:
+        print(f"vehicle-sim: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"vehicle-sim: cannot open a link: {exc}", file=sys.stderr)
+        return 1
+
+    stop = {"signal": None}
+
+    def on_signal(signum: int, frame: object) -> None:
+        stop["signal"] = signum
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    runner = Runner(fleet, links, speedup=args.speedup)
+    try:
+        for link in links:
+            ids = ", ".join(str(v.sysid) for v in link.vehicles)
+            host, port = link.local_address
+            local = f"{host}:{port}"
+            one = len(link.vehicles) == 1
+            who = f"sysid {ids}" if one else f"sysids {ids} (one shared link)"
+            if link.endpoint.kind == "udpout":
+                verb = "sends to" if one else "send to"
+            else:
+                verb = "listens on" if one else "listen on"
+            print(f"vehicle-sim: {who} {verb} {link.endpoint} (local {local})", flush=True)
+        print(f"vehicle-sim: mission {mission.name!r}, seed {args.seed}, "
+              f"{args.speedup:g}x real time; Ctrl-C to stop", flush=True)
+        runner.run(lambda: stop["signal"] is not None)
+    finally:
+        runner.close()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    sim_s = runner.sim_now() - runner.start_sim
+    print(f"vehicle-sim: stopped after {sim_s:.1f} s of simulated time "
+          f"({runner.datagrams_in} datagrams in, {runner.packets_out} packets out)", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

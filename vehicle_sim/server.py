@@ -1,0 +1,222 @@
+"""The UDP edge: MAVLink links for a `Fleet`, and the real-time (or sped-up) runner.
+
+Link URLs are pymavlink's connection strings for UDP:
+
+- `udpout:HOST:PORT`: send to HOST:PORT from an ephemeral local port and take whatever
+  arrives on that socket as the ground station's replies (what SITL's `--serial0
+  udpclient:` does). The ground station listens (`udpin:...` or MAVProxy's
+  `--master=udp:...`);
+- `udpin:HOST:PORT`: listen on HOST:PORT and send to the last address heard from (nothing
+  is sent before a ground station has spoken).
+
+`--port-base P` (the default layout) gives vehicle k (0-based, in system-id order) its own
+`udpout:127.0.0.1:P+k`, like one SITL instance per vehicle. With one `--out URL` every
+vehicle shares that link (a mesh radio: each vehicle hears every packet and answers only
+what is addressed to it); with one URL per vehicle, vehicle k uses the k-th.
+
+The runner keeps simulated time at `speedup` x wall time since start, steps the fleet at a
+fixed simulated rate, and reads every socket without blocking through one selector. Bad
+datagrams never raise: the core counts and drops what does not parse, and a bug in the
+handling of one packet is reported on stderr instead of stopping the fleet.
+"""
+
+from __future__ import annotations
+
+import selectors
+import socket
+import sys
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from vehicle_sim import SimError
+from vehicle_sim.autopilot import TICK, SimVehicle
+from vehicle_sim.fleet import OWN_LINK, SHARED_LINK, Fleet
+
+__all__ = ["Endpoint", "Link", "Runner", "links_for", "parse_url"]
+
+MAX_DATAGRAM = 65535
+MAX_READS_PER_SOCKET = 64
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    """A parsed link URL."""
+
+    kind: str  # "udpout" or "udpin"
+    host: str
+    port: int
+
+    def __str__(self) -> str:
+        return f"{self.kind}:{self.host}:{self.port}"
+
+
+def parse_url(url: str) -> Endpoint:
+    """`udpout:HOST:PORT` or `udpin:HOST:PORT` (`udp:` is taken as `udpin:`, as pymavlink)."""
+    parts = url.split(":")
+    if len(parts) != 3 or parts[0] not in ("udpout", "udpin", "udp"):
+        raise SimError(f"{url!r}: expected udpout:HOST:PORT or udpin:HOST:PORT")
+    kind, host, port_s = parts
+    try:
+        port = int(port_s)
+    except ValueError:
+        raise SimError(f"{url!r}: port {port_s!r} is not a number") from None
+    if not 0 <= port <= 65535 or (kind == "udpout" and port == 0):
+        raise SimError(f"{url!r}: port {port} is out of range")
+    if not host:
+        raise SimError(f"{url!r}: host is missing")
+    return Endpoint("udpin" if kind == "udp" else kind, host, port)
+
+
+@dataclass
+class Link:
+    """One UDP socket and the vehicles behind it."""
+
+    endpoint: Endpoint
+    vehicles: list[SimVehicle]
+    shared: bool
+    sock: socket.socket = field(init=False)
+    peer: tuple[str, int] | None = field(init=False, default=None)
+
+    def __post_init__(self) -> None:
+        ep = self.endpoint
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self.sock.setblocking(False)
+            if ep.kind == "udpin":
+                self.sock.bind((ep.host, ep.port))
+            else:
+                self.peer = (socket.gethostbyname(ep.host), ep.port)
+                local = "127.0.0.1" if self.peer[0].startswith("127.") else ""
+                self.sock.bind((local, 0))
+        except OSError:
+            self.sock.close()
+            raise
+
+    @property
+    def local_address(self) -> tuple[str, int]:
+        return self.sock.getsockname()
+
+    def deliver(self, data: bytes, now: float) -> None:
+        for v in self.vehicles:
+            try:
+                v.receive(data, now, SHARED_LINK if self.shared else OWN_LINK)
+            except Exception:  # a bug, not bad input: report it and keep flying
+                traceback.print_exc(file=sys.stderr)
+
+    def read(self, now: float) -> int:
+        """Deliver the datagrams waiting on the socket; how many there were."""
+        count = 0
+        for _ in range(MAX_READS_PER_SOCKET):
+            try:
+                data, addr = self.sock.recvfrom(MAX_DATAGRAM)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:
+                continue  # e.g. ICMP port unreachable reported on some systems
+            count += 1
+            if self.endpoint.kind == "udpin":
+                self.peer = addr
+            self.deliver(data, now)
+        return count
+
+    def flush(self) -> int:
+        """Send what the vehicles produced; packets with nowhere to go are dropped."""
+        sent = 0
+        for v in self.vehicles:
+            packets = v.outgoing()
+            if self.peer is None:
+                continue
+            for p in packets:
+                try:
+                    self.sock.sendto(p, self.peer)
+                    sent += 1
+                except OSError:
+                    pass  # full buffer or unreachable: UDP drops, like a radio
+        return sent
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+def links_for(fleet: Fleet, outs: list[str] | None, port_base: int) -> list[Link]:
+    """The fleet's links: one per vehicle from `port_base`, or as `outs` says."""
+    vehicles = list(fleet.vehicles.values())
+    if outs:
+        endpoints = [parse_url(u) for u in outs]
+        if len(endpoints) == 1:
+            pairs = [(endpoints[0], vehicles, True)]
+        elif len(endpoints) == len(vehicles):
+            pairs = [(ep, [v], False) for ep, v in zip(endpoints, vehicles, strict=True)]
+        else:
+            raise SimError(f"--out given {len(endpoints)} times for {len(vehicles)} vehicles: "
+                           "give it once (a shared link) or once per vehicle")
+    else:
+        if not 1 <= port_base <= 65535 - len(vehicles) + 1:
+            raise SimError(f"--port-base {port_base}: ports {port_base}.."
+                           f"{port_base + len(vehicles) - 1} are out of range")
+        pairs = [(Endpoint("udpout", "127.0.0.1", port_base + k), [v], False)
+                 for k, v in enumerate(vehicles)]
+    links: list[Link] = []
+    try:
+        for ep, vs, shared in pairs:
+            links.append(Link(ep, vs, shared))
+    except OSError:
+        for link in links:
+            link.close()
+        raise
+    return links
+
+
+class Runner:
+    """Runs a fleet on its links: sim time = start_time + speedup x wall time since start."""
+
+    def __init__(self, fleet: Fleet, links: list[Link], *, speedup: float = 1.0,
+                 step: float = TICK, clock: Callable[[], float] = time.monotonic):
+        if not speedup > 0:
+            raise SimError(f"speedup must be > 0, got {speedup!r}")
+        self.fleet = fleet
+        self.links = links
+        self.speedup = speedup
+        self.step_s = step
+        self.clock = clock
+        self.selector = selectors.DefaultSelector()
+        for link in links:
+            self.selector.register(link.sock, selectors.EVENT_READ, link)
+        self.start_sim = min((v.boot_time for v in fleet.vehicles.values()), default=0.0)
+        self._wall0: float | None = None
+        self._next_step = self.start_sim
+        self.datagrams_in = 0
+        self.packets_out = 0
+
+    def sim_now(self) -> float:
+        if self._wall0 is None:
+            self._wall0 = self.clock()
+        return self.start_sim + self.speedup * (self.clock() - self._wall0)
+
+    def run_once(self, max_wait: float = 0.05) -> None:
+        """Wait for datagrams until the next step is due (at most `max_wait` wall seconds),
+        deliver them, step the fleet if due, send what it produced."""
+        now = self.sim_now()
+        wait = min(max_wait, max(0.0, (self._next_step - now) / self.speedup))
+        events = self.selector.select(wait)
+        now = self.sim_now()
+        for key, _ in events:
+            self.datagrams_in += key.data.read(now)
+        if now >= self._next_step:
+            self.fleet.step(now)
+            self._next_step += self.step_s
+            if self._next_step <= now:
+                self._next_step = now + self.step_s
+        for link in self.links:
+            self.packets_out += link.flush()
+
+    def run(self, should_stop: Callable[[], bool]) -> None:
+        while not should_stop():
+            self.run_once()
+
+    def close(self) -> None:
+        self.selector.close()
+        for link in self.links:
+            link.close()
