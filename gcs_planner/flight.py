@@ -1,7 +1,8 @@
 """Figures of the flight itself, from the vehicles' reported positions (live run and replay).
 
 The decision-level summary scores the cells the UAVs were sent to; these score what they
-flew: the closest any two airborne vehicles came, entries into threat discs, distance flown.
+flew: the closest any two airborne vehicles came (in 3-D: homing UAVs fly above the search),
+entries into threat discs, distance flown.
 Input is each vehicle's GLOBAL_POSITION_INT track in mission-frame metres, as the live
 runtime received it and as the tlog holds it, so both give the same figures.
 """
@@ -33,7 +34,7 @@ def flight_figures(tracks: dict[int, list[tuple[float, float, float, float]]],
         for o, (to, xo, yo, alto) in last.items():
             if o == s or alto < AIRBORNE_M or t - to > FRESH_S:
                 continue
-            d = math.hypot(x - xo, y - yo)
+            d = math.sqrt((x - xo) ** 2 + (y - yo) ** 2 + (alt - alto) ** 2)
             best = min(best, d)
             pair = (min(s, o), max(s, o))
             if d < d_min - 1e-9:

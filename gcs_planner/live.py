@@ -54,7 +54,7 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
     runtime = Runtime(mission.without_truth(), seed, log=log,
                       on_traffic=writer.write if writer else None)
     for k, link in enumerate(links):
-        runtime.add_link(k, link.name)
+        runtime.add_link(k, link.name, datagram=link.datagram)
     stop = {"signal": None}
 
     def on_signal(signum, frame):

@@ -191,7 +191,7 @@ def _take(tl: Timeline, msg, t: float, pending, threats, last_mode) -> None:
 
             tl.modes[src].append((t, COPTER_MODES.get(msg.custom_mode, str(msg.custom_mode)),
                                   armed))
-    elif kind == "GLOBAL_POSITION_INT":
+    elif kind == "GLOBAL_POSITION_INT" and (msg.lat or msg.lon):  # 0, 0: no fix yet
         tl.tracks[src].append((t, msg.lat * 1e-7, msg.lon * 1e-7, msg.relative_alt / 1000.0))
     elif kind == "GPS_GLOBAL_ORIGIN":
         tl.origins[src] = LatLon(msg.latitude * 1e-7, msg.longitude * 1e-7)

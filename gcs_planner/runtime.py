@@ -22,7 +22,7 @@ from gcs_planner.protocol.vehicle import FINAL, State, VehicleLink
 from gcs_planner.record import MissionRecord
 from gcs_planner.reports import threat_from_report
 from gcs_planner.search import CompletedScan, Outputs, Search, Slot
-from swarm_common.dialect import mavlink, new_codec
+from swarm_common.dialect import mavlink, new_codec, reset_parser
 from swarm_common.grid import Cell, GridFrame
 from swarm_common.mission import Mission
 
@@ -38,6 +38,7 @@ class _Link:
     ident: int
     name: str
     codec: object
+    datagram: bool = True
     last_heartbeat: float | None = None
     announced: bool = False
     garbage: int = 0
@@ -82,12 +83,13 @@ class Runtime:
                             end_action=mission.planner.end_action)
             self.vehicles[u.sysid] = v
             self.search.add(Slot(sysid=u.sysid, agent=agents[u.sysid], link=v, cell=u.cell,
-                                 target=u.cell))
+                                 target=u.cell, home=u.cell))
             self._parts[u.sysid] = {}
 
     # ------------------------------------------------------------------ links
-    def add_link(self, ident: int, name: str) -> None:
-        self.links[ident] = _Link(ident, name, new_codec(GCS_SYSID, GCS_COMPID))
+    def add_link(self, ident: int, name: str, datagram: bool = True) -> None:
+        """A link; `datagram` for UDP-like links whose every read is whole packets."""
+        self.links[ident] = _Link(ident, name, new_codec(GCS_SYSID, GCS_COMPID), datagram)
 
     def _send(self, link_id: int, msg) -> None:
         link = self.links[link_id]
@@ -116,7 +118,12 @@ class Runtime:
         except Exception as exc:  # malformed input must never stop the ground station
             link.garbage += 1
             self._garbage(link, f"undecodable packet ({exc.__class__.__name__}: {exc})")
-            return
+            msgs = []
+        if link.datagram:
+            if link.codec.buf_len() > 0:
+                link.garbage += 1
+                self._garbage(link, f"{link.codec.buf_len()} bytes of a torn packet")
+            reset_parser(link.codec)
         for msg in msgs:
             if msg.get_type() == "BAD_DATA":
                 link.garbage += 1
@@ -160,7 +167,7 @@ class Runtime:
             if not link.announced:
                 link.announced = True
                 self._send(link_id, self._mission_message())
-        elif mtype == "GLOBAL_POSITION_INT":
+        elif mtype == "GLOBAL_POSITION_INT" and (msg.lat or msg.lon):  # 0, 0: no fix yet
             t = round(self.now * 1e6) / 1e6  # the tlog's microseconds
             self.tracks.setdefault(src, []).append(
                 (t, msg.lat * 1e-7, msg.lon * 1e-7, msg.relative_alt / 1000.0))
@@ -215,10 +222,10 @@ class Runtime:
             detections=tuple(detections), threats=threats))
 
     # ------------------------------------------------------------------ search outputs
-    def _fly_to(self, sysid: int, cell: Cell) -> None:
+    def _fly_to(self, sysid: int, cell: Cell, altitude: float) -> None:
         slot = self.search.slots[sysid]
         north, east = slot.frame.local_of_cell(cell)
-        self.vehicles[sysid].fly_to(north, east, -self.mission.flight.altitude)
+        self.vehicles[sysid].fly_to(north, east, -altitude)
 
     def _trigger_scan(self, sysid: int) -> None:
         self.vehicles[sysid].command_once(ML.MAV_CMD_DO_DIGICAM_CONTROL, 0, 0, 0, 0, 1)

@@ -30,6 +30,7 @@ import numpy as np
 
 from gcs_planner.acoapf.agent import Agent, KnownThreat, Observation, Rule
 from gcs_planner.batch import share_and_decide
+from gcs_planner.homing import safe_route
 from gcs_planner.protocol.vehicle import State, VehicleLink
 from gcs_planner.record import MissionRecord, ScanRecord
 from gcs_planner.reports import observation
@@ -37,6 +38,8 @@ from swarm_common.grid import Cell, GridFrame, VehicleFrame, footprint_offsets
 from swarm_common.mission import Mission
 
 __all__ = ["CompletedScan", "Outputs", "Search", "Slot"]
+
+RETURN_LEVEL_STEP_M = 10.0  # homing levels: search altitude + 10, 20 .. 50 m
 
 
 @dataclass(frozen=True)
@@ -54,7 +57,7 @@ class CompletedScan:
 class Outputs:
     """What the loop asks of the runtime."""
 
-    fly_to: Callable[[int, Cell], None]
+    fly_to: Callable[[int, Cell, float], None]  # sysid, cell, altitude above launch
     trigger_scan: Callable[[int], None]
     journal: Callable[..., None]  # (sysid, batch, step, scan_seq, from, to, rule, coverage)
     confirmed: Callable[[int, int, Cell, float], None]  # sysid, step, cell, probability
@@ -84,6 +87,9 @@ class Slot:
     done: bool = False
     active: bool = True
     frame: VehicleFrame | None = None
+    home: Cell | None = None  # launch cell
+    route: list[Cell] = field(default_factory=list)  # way home still to fly, after the search
+    altitude: float = 0.0  # of the current target, above launch
 
 
 @dataclass
@@ -146,7 +152,9 @@ class Search:
         return self._searching(s) and s.scan is not None and self._position_ok(s)
 
     def _send_target(self, s: Slot, now: float) -> None:
-        self.out.fly_to(s.sysid, s.target)
+        if not s.altitude:
+            s.altitude = self.mission.flight.altitude
+        self.out.fly_to(s.sysid, s.target, s.altitude)
         s.sent_at = now
         s.target_ok = False
         n, e = s.frame.local_of_cell(s.target)
@@ -157,6 +165,8 @@ class Search:
         if self.started_at is None:
             self.started_at = now
         for s in self.slots.values():
+            if s.route and s.link.state is State.SEARCHING:
+                self._fly_home(s, now)
             if not (s.active and not s.done):
                 continue
             if s.link.state in (State.LOST, State.FAILED):
@@ -170,13 +180,42 @@ class Search:
             self._upkeep(s, now)
         self._rounds(now)
 
-    def _upkeep(self, s: Slot, now: float) -> None:
-        """Resend a target not taken up; ask for a scan that does not come."""
+    def _go_home(self, s: Slot, now: float) -> None:
+        """The search is over for this UAV: fly it home clear of every known threat."""
+        threats: dict = {}
+        for other in self.slots.values():
+            threats.update(other.agent.threats)
+        s.route = safe_route(s.cell, s.home, threats.values(), cols=self.grid.cols,
+                             rows=self.grid.rows, cell_size=self.grid.cell_size,
+                             margin=self.mission.acoapf.d_0)
+        # homing UAVs fly above the search, on one of five levels, clear of those searching
+        k = sorted(self.slots).index(s.sysid)
+        s.altitude = self.mission.flight.altitude + RETURN_LEVEL_STEP_M * (1 + k % 5)
+        self.out.log(f"UAV {s.sysid}: search over; flying home via {len(s.route)} waypoint(s) "
+                     f"at {s.altitude:.0f} m")
+        s.target = s.route[0]
+        self._send_target(s, now)
+
+    def _fly_home(self, s: Slot, now: float) -> None:
+        self._keep_target(s, now)
+        if self._position_ok(s):
+            s.route.pop(0)
+            if s.route:
+                s.target = s.route[0]
+                self._send_target(s, now)
+            else:
+                self.out.end(s.sysid)
+
+    def _keep_target(self, s: Slot, now: float) -> None:
+        """Resend a target not taken up (no echo within a metre, no motion towards it)."""
         timeout = self.mission.planner.command_timeout_s
         n, e = s.frame.local_of_cell(s.target)
         if not s.target_ok:
             echo = s.link.target_echo
-            moved = s.sent_distance - s.link.distance_to_local(n, e) > 1.0
+            # motion counts only when clearly towards the target: a vehicle still settling
+            # on its last cell creeps a little whichever way
+            progress = max(5.0, 0.25 * self.grid.cell_size)
+            moved = s.sent_distance - s.link.distance_to_local(n, e) > progress
             if (echo is not None and math.hypot(echo[0] - n, echo[1] - e) < 1.0) or moved \
                     or self._position_ok(s):
                 s.target_ok = True
@@ -185,6 +224,11 @@ class Search:
                 if s.resends % 5 == 1:
                     self.out.log(f"UAV {s.sysid}: target {s.target} not taken up, sending again")
                 self._send_target(s, now)
+
+    def _upkeep(self, s: Slot, now: float) -> None:
+        """Keep the target; ask for a scan that does not come."""
+        timeout = self.mission.planner.command_timeout_s
+        self._keep_target(s, now)
         if self._position_ok(s) and s.scan is None:
             if s.arrived_at is None:
                 s.arrived_at = now
@@ -253,7 +297,7 @@ class Search:
             s.done = True
             self.out.journal(sysid, batch, s.step, seqs[sysid], s.cell, s.cell, Rule.END,
                              s.agent.known_coverage())
-            self.out.end(sysid)
+            self._go_home(s, now)
         for sysid, d in result.decisions.items():
             s = self.slots[sysid]
             before = s.cell
@@ -272,7 +316,7 @@ class Search:
             for s in self.slots.values():
                 if s.active and not s.done:
                     s.done = True
-                    self.out.end(s.sysid)
+                    self._go_home(s, now)
 
     # ------------------------------------------------------------------ reporting
     def _mark_seen(self, scan: CompletedScan) -> None:

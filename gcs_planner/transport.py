@@ -41,6 +41,7 @@ class MavutilLink:
         except Exception as exc:  # pymavlink raises a mix of OSError, ValueError, serial errors
             raise LinkError(f"cannot open link {url!r}: {exc}") from None
         self.name = url
+        self.datagram = device.startswith("udp")
 
     @property
     def local_port(self) -> int | None:
@@ -89,6 +90,7 @@ class LoopbackEnd:
         self.inbox: collections.deque[bytes] = collections.deque()
         self.peer: LoopbackEnd | None = None
         self.sent = self.dropped = 0
+        self.datagram = True
 
     def send(self, data: bytes) -> None:
         self.sent += 1

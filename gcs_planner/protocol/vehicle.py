@@ -156,7 +156,7 @@ class VehicleLink:
     now: float = 0.0
     compid: int = 1
     state: State = State.CONNECTING
-    entered_at: float = 0.0
+    entered_at: float | None = None  # set at the first tick
     end_action: str = "RTL"
     outbox: list = field(default_factory=list)
     # what the vehicle reported
@@ -272,6 +272,8 @@ class VehicleLink:
 
     def tick(self, now: float) -> None:
         self.now = now
+        if self.entered_at is None:
+            self.entered_at = now
         if self.state in FINAL:
             return
         hb_limit = self.mission.planner.heartbeat_timeout_s
@@ -381,7 +383,8 @@ class VehicleLink:
         self.local = (msg.x, msg.y, msg.z)
 
     def _on_global(self, msg) -> None:
-        self.latlon = LatLon(msg.lat * 1e-7, msg.lon * 1e-7)
+        if msg.lat or msg.lon:  # 0, 0 is ArduPilot's "no position yet"
+            self.latlon = LatLon(msg.lat * 1e-7, msg.lon * 1e-7)
         self.relative_alt = msg.relative_alt / 1000.0
 
     def _on_origin(self, msg) -> None:

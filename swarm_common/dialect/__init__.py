@@ -23,7 +23,7 @@ import tempfile
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["DIALECT", "XML_PATH", "mavlink", "new_codec", "install"]
+__all__ = ["DIALECT", "XML_PATH", "install", "mavlink", "new_codec", "reset_parser"]
 
 DIALECT = "acoapf"
 XML_PATH = Path(__file__).with_name("acoapf.xml")
@@ -131,3 +131,12 @@ def new_codec(src_system: int, src_component: int):
     codec = mod.MAVLink(None, srcSystem=src_system, srcComponent=src_component)
     codec.robust_parsing = True
     return codec
+
+
+def reset_parser(codec) -> None:
+    """Forget any partial packet: for datagram links, where a packet never spans two datagrams,
+    so junk in one datagram cannot swallow the packet that starts the next."""
+    codec.buf = bytearray()
+    codec.buf_index = 0
+    codec.expected_length = mavlink().HEADER_LEN_V1 + 2
+    codec.have_prefix_error = False

@@ -1,0 +1,83 @@
+"""The whole protocol in one process, in lockstep: the MAVLink layer neither loses nor
+changes a decision, and the field's troubles (lost vehicles, lossy links, garbage, strangers
+on the link) are survived."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from gcs_planner.headless import simulate
+from gcs_planner.lockstep import run_lockstep
+from gcs_planner.protocol.vehicle import State
+from swarm_common.mission import scaled
+from tests.conftest import MISSIONS
+
+DECISION_KEYS = ("coverage", "coverage_curve", "targets_total", "targets_found",
+                 "false_targets", "threat_incursions", "collisions", "min_separation_m",
+                 "steps", "vehicles", "vehicles_lost", "seed", "case", "decisions",
+                 "confirmed_cells", "mission")
+
+
+def same_decisions(live, headless):
+    assert live.record.paths() == headless.record.paths()
+    for sysid, v in headless.record.vehicles.items():
+        assert live.record.vehicles[sysid].rules == v.rules
+    for key in DECISION_KEYS:
+        assert live.summary[key] == headless.summary[key], key
+
+
+@pytest.mark.parametrize("seed, case", [(1, 2), (2, 2), (3, 1)])
+def test_lockstep_makes_the_headless_decisions(small_mission, seed, case):
+    m = dataclasses.replace(small_mission, case=case)
+    live = run_lockstep(m, seed)
+    same_decisions(live, simulate(m, seed))
+    assert all(v.state is State.DONE for v in live.runtime.vehicles.values())
+    assert live.summary["flight"]["flown_threat_incursions"] == 0
+    # each UAV landed back where it took off
+    for sysid, v in live.fleet.vehicles.items():
+        assert not v.armed
+        assert v.position_ned[0] ** 2 + v.position_ned[1] ** 2 < 2.0 ** 2
+
+
+def test_lockstep_on_the_scaled_paper_mission(paper_mission):
+    m = dataclasses.replace(scaled(paper_mission, 0.1), steps=25)
+    live = run_lockstep(m, 4)
+    same_decisions(live, simulate(m, 4))
+    assert live.summary["vehicles"] == 10
+
+
+def test_one_shared_link_like_a_mesh_radio(small_mission):
+    live = run_lockstep(small_mission, 5, shared=True)
+    same_decisions(live, simulate(small_mission, 5))
+
+
+def test_a_silent_vehicle_is_lost_and_the_others_carry_on(small_mission):
+    live = run_lockstep(small_mission, 1, kill={2: 150.0})
+    rt = live.runtime
+    assert rt.vehicles[2].state is State.LOST
+    assert any("UAV 2: lost" in line for line in live.log)
+    assert live.summary["vehicles_lost"] == 1
+    lost = live.record.vehicles[2]
+    assert lost.lost_step is not None and 0 < lost.lost_step < small_mission.steps
+    for sysid in (1, 3):
+        assert rt.vehicles[sysid].state is State.DONE
+        assert len(live.record.vehicles[sysid].path) == small_mission.steps + 1
+
+
+def test_ten_percent_packet_loss_still_completes(small_mission):
+    live = run_lockstep(small_mission, 2, drop=0.10)
+    assert all(v.state is State.DONE for v in live.runtime.vehicles.values())
+    for v in live.record.vehicles.values():
+        assert len(v.path) == small_mission.steps + 1
+    s = live.summary
+    assert s["collisions"] == 0 and s["threat_incursions"] == 0
+    assert s["coverage"] > 0.8
+    assert any("sending again" in line or "asking for one" in line for line in live.log)
+
+
+def test_garbage_on_the_links_changes_nothing(small_mission):
+    live = run_lockstep(small_mission, 3, garbage=0.05)
+    same_decisions(live, simulate(small_mission, 3))
+    assert any("ignoring" in line for line in live.log)
