@@ -12,7 +12,6 @@ from gcs_planner.headless import simulate
 from gcs_planner.lockstep import run_lockstep
 from gcs_planner.protocol.vehicle import State
 from swarm_common.mission import scaled
-from tests.conftest import MISSIONS
 
 DECISION_KEYS = ("coverage", "coverage_curve", "targets_total", "targets_found",
                  "false_targets", "threat_incursions", "collisions", "min_separation_m",
@@ -36,7 +35,7 @@ def test_lockstep_makes_the_headless_decisions(small_mission, seed, case):
     assert all(v.state is State.DONE for v in live.runtime.vehicles.values())
     assert live.summary["flight"]["flown_threat_incursions"] == 0
     # each UAV landed back where it took off
-    for sysid, v in live.fleet.vehicles.items():
+    for v in live.fleet.vehicles.values():
         assert not v.armed
         assert v.position_ned[0] ** 2 + v.position_ned[1] ** 2 < 2.0 ** 2
 

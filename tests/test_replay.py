@@ -1,0 +1,194 @@
+"""Replaying mission logs: the same summary as the live run, re-decisions, torn and foreign
+logs, re-emission to another ground station."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import socket
+import struct
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from gcs_planner.lockstep import run_lockstep
+from gcs_planner.replay import read_log, record_of, redecide, tracks_xy
+from gcs_planner.summary import summarize
+from gcs_planner.tlog import TlogWriter
+from swarm_common.mission import dump_mission, mission_to_dict
+from tests.conftest import ROOT
+
+
+@pytest.fixture(scope="module")
+def flown(small_mission, tmp_path_factory):
+    """A loopback mission with its tlog, mission file and live summary."""
+    d = tmp_path_factory.mktemp("flown")
+    writer = TlogWriter(d / "mission.tlog")
+    live = run_lockstep(small_mission, 2, on_traffic=writer.write)
+    writer.close()
+    dump_mission(small_mission, d / "mission.yaml")
+    (d / "live.json").write_text(json.dumps(live.summary))
+    return d, live
+
+
+def cli(*args, timeout=120):
+    return subprocess.run([sys.executable, "-m", "gcs_planner.cli", *args],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_replay_gives_the_live_summary_field_by_field(flown, tmp_path):
+    d, live = flown
+    out = tmp_path / "replay.json"
+    p = cli("replay", str(d / "mission.tlog"), "--mission", str(d / "mission.yaml"),
+            "--json", str(out), "--plot", str(tmp_path / "replay.png"))
+    assert p.returncode == 0, p.stderr
+    replayed = json.loads(out.read_text())
+    expected = json.loads((d / "live.json").read_text())
+    assert replayed.keys() == expected.keys()
+    for key in expected:
+        assert replayed[key] == expected[key], key
+    assert (tmp_path / "replay.png").exists() and (tmp_path / "replay_coverage.png").exists()
+    assert "GUIDED" in p.stdout and "RTL" in p.stdout  # mode changes per vehicle
+
+
+def test_replay_without_the_mission_still_rebuilds_tracks_and_coverage(flown):
+    d, live = flown
+    tl = read_log(d / "mission.tlog")
+    s = summarize(record_of(tl), None, tracks=tracks_xy(tl))
+    assert s["coverage_curve"] == live.summary["coverage_curve"]
+    assert s["targets_found"] is None  # no truth without the mission file
+
+
+def test_redecide_agrees_and_finds_a_changed_parameter(flown, tmp_path, small_mission):
+    d, _ = flown
+    tl = read_log(d / "mission.tlog")
+    ok = redecide(tl, small_mission)
+    assert ok.divergence is None and ok.decisions == 3 * small_mission.steps
+    p = cli("replay", str(d / "mission.tlog"), "--mission", str(d / "mission.yaml"),
+            "--redecide")
+    assert p.returncode == 0 and f"all {ok.decisions} decisions agree" in p.stdout
+    changed = mission_to_dict(small_mission)
+    changed["acoapf"]["n_t"] = 3
+    path = tmp_path / "changed.yaml"
+    path.write_text(yaml.safe_dump(changed))
+    p = cli("replay", str(d / "mission.tlog"), "--mission", str(path), "--redecide")
+    assert p.returncode == 1
+    assert "first divergence: UAV 2 at step 10" in p.stdout
+    div = redecide(tl, dataclasses.replace(small_mission, acoapf=dataclasses.replace(
+        small_mission.acoapf, n_t=3))).divergence
+    assert (div.sysid, div.step) == (2, 10) and div.expected != div.logged
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_log_cut_at_a_random_byte_replays_up_to_its_last_record(flown, tmp_path, seed):
+    d, _ = flown
+    data = (d / "mission.tlog").read_bytes()
+    cut = int(np.random.default_rng(seed).integers(200, len(data) - 1))
+    path = tmp_path / "cut.tlog"
+    path.write_bytes(data[:cut])
+    p = cli("replay", str(path), "--mission", str(d / "mission.yaml"), "--json",
+            str(tmp_path / "cut.json"))
+    assert p.returncode == 0, p.stderr
+    assert "Traceback" not in p.stderr
+    tl = read_log(path)
+    if tl.warnings:
+        assert "after its last whole record" in p.stderr
+
+
+@pytest.mark.parametrize("content", [os.urandom(50000), b"", b"hello world\n" * 100,
+                                     struct.pack(">Q", 5) * 100])
+def test_a_file_that_is_not_a_tlog_is_rejected_with_exit_2(tmp_path, content):
+    path = tmp_path / "random.bin"
+    path.write_bytes(content)
+    p = cli("replay", str(path))
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert "not a MAVLink tlog" in p.stderr or "empty file" in p.stderr
+    assert "Traceback" not in p.stderr
+
+
+def test_missing_log_is_exit_2(tmp_path):
+    p = cli("replay", str(tmp_path / "nope.tlog"))
+    assert p.returncode == 2 and "cannot read" in p.stderr
+
+
+def test_mavlogdump_decodes_every_message(flown):
+    d, _ = flown
+    tool = os.path.join(os.path.dirname(sys.executable), "mavlogdump.py")
+    p = subprocess.run([sys.executable, tool, "--dialect", "acoapf", str(d / "mission.tlog")],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    kinds = {line.split()[2] for line in p.stdout.splitlines() if len(line.split()) > 2}
+    assert {"SEARCH_SCAN", "SEARCH_DECISION", "SEARCH_MISSION", "SEARCH_TARGET",
+            "HEARTBEAT", "SET_POSITION_TARGET_LOCAL_NED"} <= kinds
+    assert "BAD_DATA" not in kinds
+
+
+def test_a_log_written_by_pymavlink_mavlogfile_replays(flown, tmp_path, small_mission):
+    """Another tool's log of the vehicles' traffic alone: tracks and coverage at least."""
+    from pymavlink import mavutil
+
+    d, live = flown
+    tl = read_log(d / "mission.tlog")
+    src = mavutil.mavlogfile(str(d / "mission.tlog"))
+    src.first_byte = False
+    from gcs_planner.replay import _open
+
+    reader = _open(d / "mission.tlog")
+    out = mavutil.mavlogfile(str(tmp_path / "other.tlog"), write=True)
+    while (msg := reader.recv_msg()) is not None:
+        if msg.get_srcSystem() != 255 and msg.get_type() != "BAD_DATA":
+            out.write(struct.pack(">Q", int(msg._timestamp * 1e6)) + msg.get_msgbuf())
+    out.close()
+    p = cli("replay", str(tmp_path / "other.tlog"), "--mission", str(d / "mission.yaml"),
+            "--json", str(tmp_path / "other.json"))
+    assert p.returncode == 0, p.stderr
+    s = json.loads((tmp_path / "other.json").read_text())
+    assert "no decision journal" in p.stdout
+    # every scan taken by the vehicles counts, so coverage is at least the live run's
+    assert s["coverage"] >= live.summary["coverage"] - 1e-12
+    assert s["flight"]["flown_distance_km"] == pytest.approx(
+        live.summary["flight"]["flown_distance_km"])
+    assert len(tl.tracks) == 3
+
+
+def test_replay_out_re_emits_vehicle_traffic_at_the_asked_pace(flown):
+    d, _ = flown
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    sock.settimeout(0.2)
+    port = sock.getsockname()[1]
+    tl = read_log(d / "mission.tlog")
+    span = tl.last_t - tl.first_t
+    speed = span / 3.0  # the whole log in about three seconds
+    proc = subprocess.Popen([sys.executable, "-m", "gcs_planner.cli", "replay",
+                             str(d / "mission.tlog"), "--out", f"udpout:127.0.0.1:{port}",
+                             "--speed", str(speed)], stdout=subprocess.PIPE, text=True)
+    from swarm_common.dialect import new_codec
+
+    codec = new_codec(255, 0)
+    kinds: dict[str, int] = {}
+    try:
+        import time
+
+        start = time.monotonic()
+        while proc.poll() is None or time.monotonic() - start < 1.0:
+            try:
+                data = sock.recv(65535)
+            except TimeoutError:
+                if proc.poll() is not None:
+                    break
+                continue
+            for msg in codec.parse_buffer(data) or []:
+                kinds[msg.get_type()] = kinds.get(msg.get_type(), 0) + 1
+        elapsed = time.monotonic() - start
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        sock.close()
+    assert proc.returncode == 0
+    assert kinds.get("HEARTBEAT", 0) > 100 and kinds.get("SEARCH_SCAN", 0) > 100
+    assert "SEARCH_DECISION" not in kinds  # the ground station's own traffic is not re-sent
+    assert 2.0 < elapsed < 20.0
