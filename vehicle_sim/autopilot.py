@@ -455,8 +455,7 @@ class SimVehicle:
             return DENIED
         if v.mode not in (Mode.GUIDED, Mode.RTL):
             return FAILED
-        v.speed_override[kind] = float(c.p2)
-        v.settled = False
+        v.change_speed(kind, float(c.p2))
         return ACCEPTED
 
     def _cmd_digicam(self, c: Command) -> int:

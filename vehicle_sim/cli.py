@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import time
 from collections.abc import Sequence
 
 from swarm_common.mission import MissionError, load_mission
@@ -76,6 +77,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     runner = Runner(fleet, links, speedup=args.speedup)
+    wall0 = time.monotonic()
     try:
         for link in links:
             ids = ", ".join(str(v.sysid) for v in link.vehicles)
@@ -95,8 +97,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         runner.close()
         for s, handler in previous.items():
             signal.signal(s, handler)
-    sim_s = runner.sim_now() - runner.start_sim
-    print(f"vehicle-sim: stopped after {sim_s:.1f} s of simulated time "
+    wall_s = time.monotonic() - wall0
+    sim_s = runner.sim_done() - runner.start_sim
+    print(f"vehicle-sim: stopped after {sim_s:.1f} s of simulated time in {wall_s:.1f} s "
           f"({runner.datagrams_in} datagrams in, {runner.packets_out} packets out)", flush=True)
     return 0
 

@@ -174,6 +174,9 @@ class Body:
     def turn_to(self, yaw: float, rate: float, dt: float) -> None:
         """Yaw towards `yaw` (radians) at up to `rate` rad/s."""
         err = wrap_pi(yaw - self.yaw)
+        if err == 0.0:
+            self.yaw_rate = 0.0
+            return
         step = max(-rate * dt, min(rate * dt, err))
         self.yaw = wrap_pi(self.yaw + step)
         self.yaw_rate = step / dt

@@ -60,6 +60,7 @@ class ParamStore:
         self.specs = tuple(specs)
         self._index = {s.name: i for i, s in enumerate(self.specs)}
         self._values = {s.name: float(s.default) for s in self.specs}
+        self.version = 0  # bumped on every change, for callers that cache derived values
 
     def __len__(self) -> int:
         return len(self.specs)
@@ -91,6 +92,7 @@ class ParamStore:
         if not spec.lo <= value <= spec.hi:
             return SetResult.OUT_OF_RANGE
         self._values[name] = value
+        self.version += 1
         return SetResult.OK
 
 

@@ -212,6 +212,11 @@ class Runner:
         for link in self.links:
             self.packets_out += link.flush()
 
+    def sim_done(self) -> float:
+        """Sim time the fleet has actually been stepped to (its slowest live vehicle)."""
+        times = [v.time for v in self.fleet.vehicles.values() if v.alive]
+        return min(times) if times else self.start_sim
+
     def run(self, should_stop: Callable[[], bool]) -> None:
         while not should_stop():
             self.run_once()

@@ -95,7 +95,10 @@ class Vehicle:
         self.vel_target = (0.0, 0.0, 0.0)
         self.vel_time = 0.0
         self.yaw_target: float | None = None
-        self.speed_override: dict[str, float] = {}
+        self.speed_override: dict[str, float] = {}   # DO_CHANGE_SPEED, until a mode change
+        self._override_rev = 0
+        self._limits_key: tuple = ()
+        self._limits: tuple[float, float, float, float, float] = (0.0,) * 5
         self.rtl_stage = RTL_CLIMB
         self.rtl_loiter_until = 0.0
         self.land_pause_until = 0.0
@@ -119,16 +122,31 @@ class Vehicle:
     def is_taking_off(self) -> bool:
         return self.takeoff_running
 
+    def limits(self) -> tuple[float, float, float, float, float]:
+        """(horizontal speed, climb, descent, horizontal accel, vertical accel) in SI units,
+        from the parameters, the mode and DO_CHANGE_SPEED; cached until one of them changes."""
+        key = (self.params.version, self.mode, self._override_rev)
+        if key != self._limits_key:
+            p, over = self.params, self.speed_override
+            if self.mode == Mode.RTL and p["RTL_SPEED"] > 0:
+                xy = p["RTL_SPEED"] / 100.0
+            else:
+                xy = over.get("xy", p["WPNAV_SPEED"] / 100.0)
+            acc = BRAKE_DECEL if self.mode == Mode.BRAKE else p["WPNAV_ACCEL"] / 100.0
+            self._limits = (xy, over.get("up", p["WPNAV_SPEED_UP"] / 100.0),
+                            over.get("down", p["WPNAV_SPEED_DN"] / 100.0), acc,
+                            p["WPNAV_ACCEL_Z"] / 100.0)
+            self._limits_key = key
+        return self._limits
+
     def speed_xy(self) -> float:
-        if self.mode == Mode.RTL and self.params["RTL_SPEED"] > 0:
-            return self.params["RTL_SPEED"] / 100.0
-        return self.speed_override.get("xy", self.params["WPNAV_SPEED"] / 100.0)
+        return self.limits()[0]
 
     def speed_up(self) -> float:
-        return self.speed_override.get("up", self.params["WPNAV_SPEED_UP"] / 100.0)
+        return self.limits()[1]
 
     def speed_down(self) -> float:
-        return self.speed_override.get("down", self.params["WPNAV_SPEED_DN"] / 100.0)
+        return self.limits()[2]
 
     def _say(self, severity: int, text: str) -> None:
         self.texts.append((severity, text))
@@ -194,6 +212,7 @@ class Vehicle:
         self.mode_changed = True
         self.takeoff_running = False
         self.speed_override.clear()
+        self._override_rev += 1
         if mode == Mode.BRAKE:
             self._hold_here(BRAKE_DECEL)
         else:
@@ -308,21 +327,26 @@ class Vehicle:
             self._position_tick(dt)
         self._land_detector(t)
 
+    def change_speed(self, kind: str, value: float) -> None:
+        """DO_CHANGE_SPEED: 'xy', 'up' or 'down' in m/s, until the next mode change."""
+        self.speed_override[kind] = value
+        self._override_rev += 1
+        self.settled = False
+
     def _accel(self) -> tuple[float, float]:
-        xy = BRAKE_DECEL if self.mode == Mode.BRAKE else self.params["WPNAV_ACCEL"] / 100.0
-        return xy, self.params["WPNAV_ACCEL_Z"] / 100.0
+        lim = self.limits()
+        return lim[3], lim[4]
 
     def _position_tick(self, dt: float) -> bool:
         """Fly to (tn, te, td); True once resting there."""
         if self.settled:
             return True
         b = self.body
-        a_xy, a_z = self._accel()
-        speed = self.speed_xy()
+        speed, up, down, a_xy, a_z = self.limits()
         if self.mode == Mode.BRAKE:
             speed = max(speed, b.ground_speed)
         at_xy = b.fly_to_xy(self.tn, self.te, speed, a_xy, dt)
-        at_z = b.fly_to_down(self.td, self.speed_up(), self.speed_down(), a_z, dt)
+        at_z = b.fly_to_down(self.td, up, down, a_z, dt)
         self._auto_yaw(dt)
         if at_z and self.takeoff_running:
             self.takeoff_running = False

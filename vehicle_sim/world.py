@@ -66,6 +66,16 @@ class World:
                                     dtype=float).reshape(-1, 3)
         self._threat_list = tuple((float(t.x), float(t.y), float(t.radius))
                                   for t in truth.threats)
+        # which threats could hold a point of each cell (their bounding squares), so that
+        # the per-tick incursion check looks at one short list instead of every disc
+        self._threats_by_cell: dict[Cell, tuple[int, ...]] = {}
+        c = grid.cell_size
+        for k, (tx, ty, r) in enumerate(self._threat_list):
+            for i in range(max(0, math.floor((tx - r) / c)),
+                           min(grid.cols - 1, math.floor((tx + r) / c)) + 1):
+                for j in range(max(0, math.floor((ty - r) / c)),
+                               min(grid.rows - 1, math.floor((ty + r) / c)) + 1):
+                    self._threats_by_cell[(i, j)] = self._threats_by_cell.get((i, j), ()) + (k,)
         self._off_i, self._off_j = footprint_offsets(sensor.radius, grid.cell_size)
 
     @property
@@ -95,10 +105,20 @@ class World:
         return tuple(int(k) for k in np.flatnonzero(seen))
 
     def threats_at(self, x: float, y: float) -> tuple[int, ...]:
-        """Every threat whose disc holds (x, y), in index order (plain Python: called each
-        simulator tick, where a handful of discs is cheaper than a numpy call)."""
-        return tuple(k for k, (tx, ty, r) in enumerate(self._threat_list)
-                     if (tx - x) * (tx - x) + (ty - y) * (ty - y) < r * r)
+        """Every threat whose disc holds (x, y), in index order. Plain Python over the
+        threats near the point's cell: the simulator calls this every tick of every vehicle."""
+        c = self.grid.cell_size
+        i, j = math.floor(x / c), math.floor(y / c)
+        if 0 <= i < self.grid.cols and 0 <= j < self.grid.rows:
+            near = self._threats_by_cell.get((i, j), ())
+        else:
+            near = range(len(self._threat_list))   # off the grid: look at every disc
+        out = ()
+        for k in near:
+            tx, ty, r = self._threat_list[k]
+            if (tx - x) * (tx - x) + (ty - y) * (ty - y) < r * r:
+                out += (k,)
+        return out
 
     def threat_at(self, x: float, y: float) -> int | None:
         """The first threat whose disc holds (x, y), or None."""
