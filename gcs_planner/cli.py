@@ -124,7 +124,17 @@ def cmd_run(args) -> int:
     from gcs_planner.transport import open_link
 
     mission = _mission(args.mission, args.case, args.steps)
-    links = [open_link(url) for url in args.connect]
+    urls = args.connect or [f"udpin:127.0.0.1:{args.port_base + k}"
+                            for k in range(len(mission.uavs))]
+    links = []
+    try:
+        for url in urls:
+            links.append(open_link(url))
+    except Exception:
+        for link in links:
+            link.close()
+        raise
+    print(f"listening/connecting on {', '.join(urls)}", file=sys.stderr)
     try:
         result = run_live(mission, links, seed=args.seed, tlog=args.tlog, truth=mission.truth,
                           speedup=args.speedup, interrupt_action=args.on_interrupt,
@@ -239,9 +249,13 @@ def build_parser() -> argparse.ArgumentParser:
                "--tlog small.tlog --json small.json",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("mission")
-    p.add_argument("--connect", action="append", required=True, metavar="URL",
+    p.add_argument("--connect", action="append", metavar="URL",
                    help="pymavlink connection string (udpin:, udpout:, tcp:, serial device); "
-                        "repeat for more links; a link may carry several vehicles")
+                        "repeat for more links; a link may carry several vehicles. Default: "
+                        "udpin:127.0.0.1:P+k for the k-th UAV, which is where vehicle-sim "
+                        "sends by default")
+    p.add_argument("--port-base", type=int, default=14550, metavar="P",
+                   help="first port of the default links (default 14550)")
     p.add_argument("--tlog", help="log every packet here (pymavlink tlog)")
     p.add_argument("--json", help="write the summary here")
     p.add_argument("--plot", help="write the paths figure here")

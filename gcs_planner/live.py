@@ -77,7 +77,7 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
             runtime.tick(t)
             for k, data in runtime.outgoing():
                 links[k].send(data)
-            if runtime.finished:
+            if runtime.finished or (interrupted_at is not None and runtime.all_safe()):
                 break
             if interrupted_at is not None and time.time() - interrupted_at > 5.0:
                 log("interrupted: not every vehicle confirmed; exiting anyway")

@@ -18,7 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from gcs_planner.headless import make_agents
-from gcs_planner.protocol.vehicle import FINAL, State, VehicleLink
+from gcs_planner.protocol.vehicle import FINAL, VehicleLink
 from gcs_planner.record import MissionRecord
 from gcs_planner.reports import threat_from_report
 from gcs_planner.search import CompletedScan, Outputs, Search, Slot
@@ -299,5 +299,6 @@ class Runtime:
         return {s: [(t, *self.grid.xy_of_latlon(LatLon(lat, lon)), alt)
                     for t, lat, lon, alt in pts] for s, pts in self.tracks.items()}
 
-    def landed_all(self) -> bool:
-        return all(v.state is State.DONE or not v.armed for v in self.vehicles.values())
+    def all_safe(self) -> bool:
+        """After an interrupt: every vehicle done or shown in its safe mode."""
+        return all(v.safe for v in self.vehicles.values())

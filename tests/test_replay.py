@@ -20,7 +20,6 @@ from gcs_planner.replay import read_log, record_of, redecide, tracks_xy
 from gcs_planner.summary import summarize
 from gcs_planner.tlog import TlogWriter
 from swarm_common.mission import dump_mission, mission_to_dict
-from tests.conftest import ROOT
 
 
 @pytest.fixture(scope="module")

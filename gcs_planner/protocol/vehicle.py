@@ -209,6 +209,11 @@ class VehicleLink:
         return self.armed and not self.landed
 
     @property
+    def safe(self) -> bool:
+        """Done, out of the search, or shown to have taken its end action (RTL, LOITER ...)."""
+        return self.state in FINAL or (self.state is State.RETURNING and _end_confirmed(self))
+
+    @property
     def mode_name(self) -> str:
         return COPTER_MODES.get(self.custom_mode, str(self.custom_mode))
 
