@@ -144,7 +144,9 @@ def test_a_whole_flight_over_udp_with_pymavlink(mission_file):
         rc, out, err = stop_sim(proc)
         gcs.close()
     assert rc == 0, err
-    assert "sysids 1, 2 (one shared link) send to udpout:127.0.0.1:" in out
+    for sysid in (1, 2):
+        assert re.search(rf"sysid {sysid} sends to udpout:127\.0\.0\.1:{gcs.port} "
+                         r"\(local 127\.0\.0\.1:\d+, shared by all vehicles\)", out)
     assert "stopped after" in out
 
 

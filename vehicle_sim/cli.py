@@ -80,16 +80,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     wall0 = time.monotonic()
     try:
         for link in links:
-            ids = ", ".join(str(v.sysid) for v in link.vehicles)
             host, port = link.local_address
-            local = f"{host}:{port}"
-            one = len(link.vehicles) == 1
-            who = f"sysid {ids}" if one else f"sysids {ids} (one shared link)"
-            if link.endpoint.kind == "udpout":
-                verb = "sends to" if one else "send to"
-            else:
-                verb = "listens on" if one else "listen on"
-            print(f"vehicle-sim: {who} {verb} {link.endpoint} (local {local})", flush=True)
+            verb = "sends to" if link.endpoint.kind == "udpout" else "listens on"
+            shared = ", shared by all vehicles" if link.shared else ""
+            for v in link.vehicles:
+                print(f"vehicle-sim: sysid {v.sysid} {verb} {link.endpoint} "
+                      f"(local {host}:{port}{shared})", flush=True)
         print(f"vehicle-sim: mission {mission.name!r}, seed {args.seed}, "
               f"{args.speedup:g}x real time; Ctrl-C to stop", flush=True)
         runner.run(lambda: stop["signal"] is not None)
