@@ -6,7 +6,9 @@ Layout (sans-IO core, sockets at the edge):
 - `kinematics`, `vehicle`: the point-mass copter and ArduCopter's mode/arming state machine;
 - `params`, `telemetry`, `targets`, `sensor`: parameters, outgoing messages and streams,
   SET_POSITION_TARGET handling, the scan rule and SEARCH_* reports;
-- `autopilot.SimVehicle`: one vehicle's MAVLink behaviour; `fleet.Fleet`: all of them;
+- `autopilot.SimVehicle` (with its message handlers in `handlers`): one vehicle's MAVLink
+  behaviour; `fleet.Fleet`: all of them; `testing`: a fake ground station and a lockstep
+  harness for tests;
 - `server`, `cli`: UDP links and the `vehicle-sim` command (the only modules with sockets
   or a wall clock).
 
