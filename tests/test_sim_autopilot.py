@@ -47,6 +47,12 @@ def test_ekf_status_and_home_arrive_when_the_ekf_is_ready(ls):
     assert (home.latitude, home.longitude) == (origin.latitude, origin.longitude)
     assert home.latitude == round(v.launch.lat * 1e7) and home.altitude == 584000
     assert "EKF3 IMU0 origin set" in ls.texts(1)
+    status = ls.of_type(1, "SYS_STATUS")[-1]
+    ready = m.MAV_SYS_STATUS_PREARM_CHECK | m.MAV_SYS_STATUS_SENSOR_GPS
+    assert status.onboard_control_sensors_health & ready == ready
+    # no fence, so never a breach (MAVProxy would announce one otherwise)
+    assert status.onboard_control_sensors_health & m.MAV_SYS_STATUS_GEOFENCE
+    assert not ls.of_type(1, "SYS_STATUS")[0].onboard_control_sensors_health & ready
 
 
 def test_mode_change_by_command_and_by_set_mode(ls):
@@ -220,6 +226,8 @@ def test_gcs_failsafe_disarms_a_vehicle_still_on_the_ground(ls):
     assert not v.armed and "GCS Failsafe - Disarming" in ls.texts(1)
     out = ls.send(1, ls.gcs.arm(1))
     assert acks(out, 400) == [FAILED] and "PreArm: GCS failsafe on" in ls.texts(1)
+    ls.send(1, ls.gcs.param_set(1, "ARMING_CHECK", 0, kind=6))   # only mandatory checks
+    assert acks(ls.send(1, ls.gcs.arm(1)), 400) == [ACCEPTED]
 
 
 def test_gcs_failsafe_ignores_heartbeats_from_other_systems(ls):

@@ -111,6 +111,8 @@ def vehicle_params(mission: Mission, uav: Uav) -> ParamStore:
            "this vehicle's system id; as on ArduPilot it takes effect at the next boot"),
         _p("SYSID_MYGCS", INT16, 255, 1, 255,
            "system id of the ground station whose heartbeats count for the GCS failsafe"),
+        _p("ARMING_CHECK", INT32, 1, 0, 2**31 - 1,
+           "pre-arm checks: 1 all, 0 none but the mandatory ones (position for GUIDED)"),
         _p("WPNAV_SPEED", REAL32, round(v.speed * 100.0, 3), 10, 2000,
            "cm/s, horizontal speed in GUIDED, RTL and LOITER"),
         _p("WPNAV_ACCEL", REAL32, round(v.accel * 100.0, 3), 50, 500,

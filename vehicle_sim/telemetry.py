@@ -173,7 +173,9 @@ class Telemetry:
                    | m.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
                    | m.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS | m.MAV_SYS_STATUS_AHRS
                    | m.MAV_SYS_STATUS_SENSOR_BATTERY | m.MAV_SYS_STATUS_PREARM_CHECK)
-        health = present
+        # as ArduPilot: the geofence bit is healthy whenever no fence is breached (there is
+        # none), so a GCS does not report a breach
+        health = present | m.MAV_SYS_STATUS_GEOFENCE
         if not v.position_ok(t):
             health &= ~(m.MAV_SYS_STATUS_SENSOR_GPS | m.MAV_SYS_STATUS_PREARM_CHECK)
         if not v.attitude_ok(t):

@@ -247,7 +247,8 @@ class Vehicle:
             self._say(CRITICAL, "PreArm: AHRS: waiting for home")
             return False
         if not force:
-            if self.failsafe_gcs:
+            # ARMING_CHECK 0 leaves only the mandatory checks and the mode's say
+            if self.params["ARMING_CHECK"] != 0 and self.failsafe_gcs:
                 self._say(CRITICAL, "PreArm: GCS failsafe on")
                 return False
             if self.mode not in ARMABLE:
