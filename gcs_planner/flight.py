@@ -1,8 +1,10 @@
 """Figures of the flight itself, from the vehicles' reported positions (live run and replay).
 
 The decision-level summary scores the cells the UAVs were sent to; these score what they
-flew: the closest any two airborne vehicles came (in 3-D: homing UAVs fly above the search),
-entries into threat discs, distance flown.
+flew: the closest any two airborne vehicles came (in 3-D: homing UAVs fly on their own
+levels above the search), losses of separation (closer than d_min horizontally while
+within LEVEL_BAND_M of each other's height, i.e. on the same level), entries into threat
+discs, distance flown.
 Input is each vehicle's GLOBAL_POSITION_INT track in mission-frame metres, as the live
 runtime received it and as the tlog holds it, so both give the same figures.
 """
@@ -16,6 +18,7 @@ from swarm_common.mission import Truth
 __all__ = ["flight_figures"]
 
 AIRBORNE_M = 5.0  # below this height a vehicle is on the ground, not flying
+LEVEL_BAND_M = 5.0  # vehicles closer than this in height fly at the same level
 FRESH_S = 1.0  # two positions this close in time are compared
 
 
@@ -34,10 +37,10 @@ def flight_figures(tracks: dict[int, list[tuple[float, float, float, float]]],
         for o, (to, xo, yo, alto) in last.items():
             if o == s or alto < AIRBORNE_M or t - to > FRESH_S:
                 continue
-            d = math.sqrt((x - xo) ** 2 + (y - yo) ** 2 + (alt - alto) ** 2)
-            best = min(best, d)
+            horizontal = math.hypot(x - xo, y - yo)
+            best = min(best, math.hypot(horizontal, alt - alto))
             pair = (min(s, o), max(s, o))
-            if d < d_min - 1e-9:
+            if horizontal < d_min - 1e-9 and abs(alt - alto) < LEVEL_BAND_M:
                 if pair not in close_pairs:
                     close_pairs.add(pair)
                     events += 1

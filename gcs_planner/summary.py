@@ -205,5 +205,6 @@ def format_summary(summary: dict) -> str:
         inc = f["flown_threat_incursions"]
         lines.append(f"  flown           {f['flown_distance_km']:.1f} km, closest approach "
                      + ("n/a" if sep is None else f"{sep:.1f} m")
+                     + f", separation losses {f['flown_separation_violations']}"
                      + ("" if inc is None else f", threat entries {inc}"))
     return "\n".join(lines)

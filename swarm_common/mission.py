@@ -163,6 +163,10 @@ class VehicleModel:
                                     _gt(0))
     rtl_altitude: float = _f(15.0, "metres above home that RTL climbs to first when lower "
                              "(RTL_ALT 1500 cm, ArduCopter's default)", _between(2, 3000))
+    ekf_origin: str = _f("launch", "where each vehicle's EKF origin (its LOCAL_POSITION_NED "
+                         "zero) is: 'launch', its own launch point as after a normal boot, or "
+                         "'mission', the mission origin for every vehicle (as if set with "
+                         "SET_GPS_GLOBAL_ORIGIN)", _one_of("launch", "mission"))
     land_speed: float = _f(0.5, "m/s descent for the last LAND_ALT_LOW (10 m) of a landing "
                            "(LAND_SPEED 50 cm/s, ArduCopter's default)", _between(0.3, 2))
 

@@ -80,3 +80,21 @@ def test_garbage_on_the_links_changes_nothing(small_mission):
     live = run_lockstep(small_mission, 3, garbage=0.05)
     same_decisions(live, simulate(small_mission, 3))
     assert any("ignoring" in line for line in live.log)
+
+
+def test_different_launch_origins_fly_the_same_cells_as_one_shared_origin(small_mission):
+    """Each vehicle's LOCAL_POSITION_NED starts at its own launch point by default; with
+    vehicle.ekf_origin = mission they all share the mission origin. Same cells either way."""
+    shared = dataclasses.replace(small_mission, vehicle=dataclasses.replace(
+        small_mission.vehicle, ekf_origin="mission"))
+    own = run_lockstep(small_mission, 6)
+    common = run_lockstep(shared, 6)
+    origins_own = {s: v.origin for s, v in own.runtime.vehicles.items()}
+    origins_common = {s: v.origin for s, v in common.runtime.vehicles.items()}
+    assert len(set(origins_own.values())) == 3 and len(set(origins_common.values())) == 1
+    assert own.record.paths() == common.record.paths() == simulate(small_mission, 6).record.paths()
+    # and the vehicles really were where the grid says, whatever their frame
+    for live in (own, common):
+        for sysid, v in live.fleet.vehicles.items():
+            assert [s.cell for s in v.scans[: small_mission.steps + 1]] == \
+                live.record.vehicles[sysid].path

@@ -163,3 +163,16 @@ def test_end_of_search_sends_the_end_action(small_mission, action, command):
     link.end_search(action)
     assert link.state is State.RETURNING
     assert commands(v, command) == [] and link.outbox[-1].command == command
+
+
+def test_takeoff_whose_ack_was_lost_counts_once_the_vehicle_climbs(small_mission):
+    v, link, lines = make(small_mission, command_timeout_s=1.0)
+    v.answers[ML.MAV_CMD_NAV_TAKEOFF] = [None, ML.MAV_RESULT_FAILED, ML.MAV_RESULT_FAILED]
+    v.heartbeat(0.0)
+    v.ready(0.0)
+    t = run(v, 0.0, 6.0)
+    assert link.state is State.TAKEOFF
+    # the takeoff did happen: the vehicle climbs, as ArduCopter would after the lost ack
+    v.feed(ML.MAVLink_local_position_ned_message(0, 0, 0, -3.0, 0, 0, -1.0), t)
+    run(v, t, 1.0)
+    assert link.state is State.CLIMBING

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from swarm_common.dialect import mavlink, new_codec
-from swarm_common.geo import LatLon
+from swarm_common.geo import LatLon, latlon_to_ne
 from swarm_common.grid import VehicleFrame
 from swarm_common.mission import Mission, Uav
 from vehicle_sim.handlers import COMPID, Command, MavlinkHandlers
@@ -61,12 +61,18 @@ class SimVehicle(MavlinkHandlers):
         self.sysid = uav.sysid
         self.world = world
         grid = world.grid
-        # EKF origin and first home: the launch cell's centre, held as ArduPilot holds a
-        # Location (1e-7 degree integers), so GPS_GLOBAL_ORIGIN is the frame's exact origin
+        # first home: the launch cell's centre, held as ArduPilot holds a Location (1e-7
+        # degree integers); the EKF origin is that point too unless the mission says
+        # otherwise, so GPS_GLOBAL_ORIGIN is the frame's exact origin
         centre = grid.latlon_of_cell(uav.cell)
         self.launch = LatLon(round(centre.lat * 1e7) / 1e7, round(centre.lon * 1e7) / 1e7)
         self.ground_alt = grid.origin_alt
-        self.frame = VehicleFrame(grid, self.launch)
+        if mission.vehicle.ekf_origin == "mission":  # one origin for the fleet
+            o = mission.origin
+            self.origin = LatLon(round(o.lat * 1e7) / 1e7, round(o.lon * 1e7) / 1e7)
+        else:
+            self.origin = self.launch
+        self.frame = VehicleFrame(grid, self.origin)
         self.params: ParamStore = vehicle_params(mission, uav)
         # the vehicle's own clock is time since boot (as on an autopilot): a fleet that
         # starts at 1.8e9 s behaves exactly like one that starts at 0
@@ -74,7 +80,8 @@ class SimVehicle(MavlinkHandlers):
                                ekf_ready_s=mission.vehicle.ekf_ready_s, heading_deg=uav.heading)
         self.boot_time = boot_time
         self.codec = new_codec(self.sysid, COMPID)
-        self.telemetry = Telemetry(self.codec, self.vehicle, self.launch, self.ground_alt,
+        self.vehicle.place(*latlon_to_ne(self.origin, self.launch))
+        self.telemetry = Telemetry(self.codec, self.vehicle, self.origin, self.ground_alt,
                                    self.sysid)
         self.streams = Streams(0.0)
         self.sensor = SearchSensor(mission, world, sensor_rng(seed, self.sysid))

@@ -75,6 +75,7 @@ class MavlinkHandlers:
     frame: VehicleFrame
     codec: Any
     launch: LatLon
+    origin: LatLon
     ground_alt: float
     scans: list[Scan]
     bad_packets: int
@@ -329,7 +330,7 @@ class MavlinkHandlers:
         v = self.vehicle
         if not self._for_me(msg) or v.mode != Mode.GUIDED:
             return
-        self._apply(from_global_int(msg, v.body, self.launch, self.ground_alt))
+        self._apply(from_global_int(msg, v.body, self.origin, self.ground_alt))
 
     def _on_request_data_stream(self, msg: Any) -> None:
         if not self._for_me(msg):

@@ -105,6 +105,12 @@ class Vehicle:
         self._ground_since: float | None = None
         self._disarm_timer = boot_time
 
+    def place(self, north: float, east: float) -> None:
+        """Stand the vehicle at (north, east) of its EKF origin before boot (its launch point)."""
+        self.body.n, self.body.e = north, east
+        self.home = (north, east)
+        self.tn, self.te = north, east
+
     # ------------------------------------------------------------------ status
     def attitude_ok(self, t: float) -> bool:
         return t - self.boot_time >= self.attitude_s

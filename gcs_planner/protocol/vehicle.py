@@ -124,8 +124,11 @@ SEQUENCE: dict[State, Step] = {
                            "ready to arm"),
     State.ARMING: Step(lambda v: (ML.MAV_CMD_COMPONENT_ARM_DISARM, (1,)), lambda v: v.armed,
                        State.TAKEOFF, lambda v: None, "arming"),
+    # ArduCopter accepts NAV_TAKEOFF once: a retry after a lost ack is FAILED, so climbing
+    # counts as done too
     State.TAKEOFF: Step(lambda v: (ML.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, 0, 0, 0, v.altitude)),
-                        lambda v: v.accepted, State.CLIMBING, lambda v: None, "takeoff"),
+                        lambda v: v.accepted or v.airborne, State.CLIMBING, lambda v: None,
+                        "takeoff"),
     State.CLIMBING: Step(None, lambda v: v.altitude_agl >= 0.95 * v.altitude, State.SEARCHING,
                          lambda v: 30.0 + 3.0 * v.altitude / v.climb_rate, "climb"),
     State.SEARCHING: Step(None, lambda v: v.search_over, State.RETURNING, lambda v: None,
@@ -203,6 +206,11 @@ class VehicleLink:
         if self.landed_state is not None:
             return self.landed_state == ML.MAV_LANDED_STATE_ON_GROUND
         return self.altitude_agl < 0.5
+
+    @property
+    def airborne(self) -> bool:
+        return self.altitude_agl > 1.0 or self.landed_state in (
+            ML.MAV_LANDED_STATE_IN_AIR, ML.MAV_LANDED_STATE_TAKEOFF)
 
     @property
     def flying(self) -> bool:
