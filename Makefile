@@ -6,7 +6,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: demo test lint bench clean setup
+.PHONY: demo test lint bench headless clean setup
 
 setup: $(STAMP)
 
@@ -18,9 +18,12 @@ $(STAMP): pyproject.toml swarm_common/dialect/acoapf.xml
 	$(PY) -m swarm_common.dialect
 	@touch $(STAMP)
 
+# The paper's mission flown over MAVLink: vehicle-sim in its own process on loopback UDP,
+# the planner against it. Scaled 1:10 (100 m cells, R = 300 m: the same mission in cell
+# units) with the vehicles' clock at 40x, so it takes about a minute and a half here.
 demo: $(STAMP)
-	$(VENV)/bin/gcs-planner simulate missions/paper.yaml --case 2 --seed 1 \
-		--json out/paper-summary.json --plot out/paper.png
+	$(VENV)/bin/gcs-planner demo missions/paper.yaml --scale 0.1 --speedup 40 --seed 1 \
+		--out demo-out
 
 test: $(STAMP)
 	$(PY) -m pytest -q
@@ -28,8 +31,14 @@ test: $(STAMP)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
+# The paper's simulation without MAVLink: one run with figures, and the Monte-Carlo table.
+headless: $(STAMP)
+	$(VENV)/bin/gcs-planner simulate missions/paper.yaml --case 2 --seed 1 \
+		--json out/paper-summary.json --plot out/paper.png
+
 bench: $(STAMP)
 	$(VENV)/bin/gcs-planner bench missions/paper.yaml --seeds 20 --json out/bench.json
+	$(PY) benchmarks/bench_decide.py
 
 clean:
-	rm -rf $(VENV) out
+	rm -rf $(VENV) out demo-out

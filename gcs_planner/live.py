@@ -2,7 +2,9 @@
 
 `speedup` > 1 is for sped-up simulators: the planner's clock (every timeout, the 1 Hz
 heartbeat, the log's timestamps) then runs that many times faster than the wall, in step
-with the simulated vehicles. On a real vehicle it is 1.
+with the simulated vehicles. On a real vehicle it is 1. The heartbeat and command
+timeouts are then kept to at least 1 s and 0.5 s of wall time, so that a busy machine's
+scheduling hiccup (two processes on two cores) is not taken for a lost vehicle.
 
 Ctrl-C or SIGTERM: every flying vehicle is put into the safe mode asked for (RTL or LOITER),
 the planner waits a few seconds for them to take it, then closes the log and exits 130.
@@ -10,6 +12,7 @@ the planner waits a few seconds for them to take it, then closes the log and exi
 
 from __future__ import annotations
 
+import dataclasses
 import select
 import signal
 import sys
@@ -50,6 +53,11 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
         print(f"[{now() - wall0:8.1f} s] {line}", file=sys.stderr, flush=True)
 
     log = log or default_log
+    if speedup > 1:
+        p = mission.planner
+        mission = dataclasses.replace(mission, planner=dataclasses.replace(
+            p, heartbeat_timeout_s=max(p.heartbeat_timeout_s, 1.0 * speedup),
+            command_timeout_s=max(p.command_timeout_s, 0.5 * speedup)))
     writer = TlogWriter(tlog) if tlog else None
     runtime = Runtime(mission.without_truth(), seed, log=log,
                       on_traffic=writer.write if writer else None)

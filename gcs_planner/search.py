@@ -105,6 +105,7 @@ class Search:
     started_at: float | None = None
     _seen: np.ndarray | None = None
     _seen_count: int = 0
+    round_times: list[float] = field(default_factory=list)  # when each round was decided
 
     # ------------------------------------------------------------------ inputs
     def add(self, slot: Slot) -> None:
@@ -264,6 +265,7 @@ class Search:
         self._batch(ready, now)
         self.round_step += 1
         self.round_started = now
+        self.round_times.append(now)
 
     def _batch(self, members: list[Slot], now: float) -> None:
         """One batch: take the scans in, share them, then decide in system-id order."""

@@ -322,8 +322,12 @@ class Mission:
         return 4.0 * (math.sqrt(2.0) * self.grid.cell_size / self.vehicle.speed + 10.0)
 
     def fingerprint(self) -> int:
-        """A 32-bit hash of the mission minus its truth, to tie a log to its mission."""
-        text = yaml.safe_dump(mission_to_dict(self.without_truth()), sort_keys=True)
+        """A 32-bit hash of what the decisions depend on (grid, origin, sensor, UAVs, ACOAPF
+        parameters, steps, case), to tie a log to its mission; not the truth, the simulated
+        airframe or the ground station's timeouts."""
+        data = mission_to_dict(self)
+        keep = ("origin", "grid", "sensor", "uavs", "acoapf", "steps", "case")
+        text = yaml.safe_dump({k: data[k] for k in keep}, sort_keys=True)
         return int.from_bytes(hashlib.sha256(text.encode()).digest()[:4], "little")
 
 
