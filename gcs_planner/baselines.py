@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from gcs_planner.acoapf.agent import Agent, AgentConfig, Rule
+from gcs_planner.acoapf.agent import THREAT_SLACK, Agent, AgentConfig, Rule
 from gcs_planner.acoapf.equations import deterministic_choice
 from swarm_common.grid import Cell
 
@@ -48,7 +48,7 @@ class Lawnmower(Agent):
         p = (cell[0] + 0.5, cell[1] + 0.5)
         for t in self.threats.values():
             c = (self.config.cells(t.x), self.config.cells(t.y))
-            if math.dist(p, c) < self.config.cells(t.radius) + self._d0:
+            if math.dist(p, c) < self.config.cells(t.radius) + self._d0 - THREAT_SLACK:
                 return True
         return False
 

@@ -74,3 +74,17 @@ def test_bench_table_statistics_by_hand():
     assert "85.00 ± 7.07 (80.00)" in line and "13.00 ± 1.41 (12)" in line
     paper = next(ln for ln in table.splitlines() if ln.startswith("| Paper Case 2"))
     assert "85.54" in paper and "18 of 18" in paper
+
+
+def test_a_scaled_mission_makes_the_same_decisions(paper_mission):
+    """--scale multiplies every length: in cell units the same mission, the same run."""
+    from gcs_planner.headless import simulate
+    from swarm_common.mission import scaled
+
+    for seed in (1, 2):
+        a = simulate(paper_mission, seed, steps=120)
+        b = simulate(scaled(paper_mission, 0.1), seed, steps=120)
+        assert a.record.paths() == b.record.paths()
+        for key in ("coverage_curve", "confirmed_cells", "decisions", "targets_found"):
+            assert a.summary[key] == b.summary[key]
+        assert b.summary["min_separation_m"] == a.summary["min_separation_m"] / 10

@@ -152,6 +152,10 @@ def heading_index(degrees: float) -> int:
 
 
 _MOVES = np.array(DIRECTIONS, dtype=float)
+# Threat positions arrive as 1e-7 degree integers (about a centimetre off). A path that runs
+# exactly along a threat's margin must not be decided by that rounding, so margins are
+# compared with this slack (in cells): the same mission at another scale decides the same.
+THREAT_SLACK = 1e-3
 
 
 class Agent:
@@ -253,7 +257,7 @@ class Agent:
         for t in self.threats.values():
             c = (self.config.cells(t.x), self.config.cells(t.y))
             limit = self.config.cells(t.radius) + self._d0
-            if point_segment_distance(c, p, q) < limit - 1e-9:
+            if point_segment_distance(c, p, q) < limit - THREAT_SLACK:
                 dp, dq = math.dist(p, c), math.dist(q, c)
                 if not (dp < limit and dq > dp):  # only moving away is allowed inside
                     return True
@@ -335,7 +339,7 @@ class Agent:
                 for t in self.threats.values():
                     lim = self.config.cells(t.radius) + self._d0
                     ok &= np.hypot(ii + 0.5 - self.config.cells(t.x),
-                                   jj + 0.5 - self.config.cells(t.y)) >= lim
+                                   jj + 0.5 - self.config.cells(t.y)) >= lim - THREAT_SLACK
                 ii, jj = ii[ok], jj[ok]
             if ii.size:
                 d2 = (ii - ci) ** 2 + (jj - cj) ** 2

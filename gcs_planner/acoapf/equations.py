@@ -102,10 +102,11 @@ def deterministic_choice(force: np.ndarray, moves: np.ndarray) -> int:
     """Eq. 13: index of the move (rows of (di, dj)) at the smallest angle to the force.
 
     Ties (the force exactly between two moves) go to the earlier move in the list, which
-    lists straight ahead first.
+    lists straight ahead first. Angles are compared to 1e-4 rad, so that a force whose
+    direction carries the rounding of a reported position still sees an exact tie as one.
     """
     theta = _angle(np.asarray(force, dtype=float), np.asarray(moves, dtype=float))
-    return int(np.argmin(np.round(theta, 12)))
+    return int(np.argmin(np.round(theta, 4)))
 
 
 def heuristic_scores(tau, eta, alpha: float, beta: float, use_eta: bool = True):
