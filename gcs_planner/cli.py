@@ -214,6 +214,14 @@ def cmd_replay(args) -> int:
     return code
 
 
+def _mission_args(p: argparse.ArgumentParser, *, seed_help: str = "run seed") -> None:
+    """The arguments every flying command shares: the mission, its seed, case and length."""
+    p.add_argument("--seed", type=int, default=1, help=seed_help)
+    p.add_argument("--case", type=int, choices=(1, 2), help="the paper's case (default: the "
+                                                           "mission's)")
+    p.add_argument("--steps", type=int, help="decision steps (default: the mission's)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="gcs-planner", description="ACOAPF cooperative-search ground station",
@@ -224,9 +232,7 @@ def build_parser() -> argparse.ArgumentParser:
                        epilog="example: gcs-planner simulate missions/paper.yaml --case 2 "
                               "--seed 1 --json out.json --plot out.png")
     p.add_argument("mission")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--case", type=int, choices=(1, 2))
-    p.add_argument("--steps", type=int)
+    _mission_args(p)
     p.add_argument("--method", choices=("acoapf", "lawnmower", "random"), default="acoapf",
                    help="acoapf (default) or a baseline")
     p.add_argument("--json", help="write the summary here")
@@ -259,9 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tlog", help="log every packet here (pymavlink tlog)")
     p.add_argument("--json", help="write the summary here")
     p.add_argument("--plot", help="write the paths figure here")
-    p.add_argument("--seed", type=int, default=1, help="seed of the agents' tie-breaking")
-    p.add_argument("--case", type=int, choices=(1, 2))
-    p.add_argument("--steps", type=int)
+    _mission_args(p, seed_help="seed of the agents' tie-breaking")
     p.add_argument("--speedup", type=float, default=1.0,
                    help="the vehicles' clock runs this much faster than the wall (a sped-up "
                         "simulator); 1 for real vehicles")
@@ -274,13 +278,12 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="example: gcs-planner demo missions/paper.yaml --scale 0.1 --speedup 40 "
                "--out demo-out")
     p.add_argument("mission", nargs="?", default="missions/paper.yaml")
-    p.add_argument("--speedup", type=float, default=10.0)
+    p.add_argument("--speedup", type=float, default=10.0,
+                   help="the simulated vehicles' clock against the wall (default 10)")
     p.add_argument("--scale", type=float, default=1.0,
                    help="multiply every length of the mission (0.1: 100 m cells for the paper)")
     p.add_argument("--out", default="demo-out", help="folder for the log, summary and figures")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--case", type=int, choices=(1, 2))
-    p.add_argument("--steps", type=int)
+    _mission_args(p, seed_help="seed of the sensor noise and the agents' tie-breaking")
     p.add_argument("--json", help="also write the summary here")
     p.set_defaults(func=cmd_demo)
 

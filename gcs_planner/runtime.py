@@ -33,6 +33,11 @@ GCS_SYSID = 255
 GCS_COMPID = ML.MAV_COMP_ID_MISSIONPLANNER
 
 
+# messages taken from any component of a mission vehicle: on a real vehicle the search
+# sensor is a payload or companion computer with its own component id
+_ANY_COMPONENT = {"STATUSTEXT", "SEARCH_SCAN", "SEARCH_THREAT"}
+
+
 @dataclass
 class _Link:
     ident: int
@@ -154,7 +159,7 @@ class Runtime:
                 self.log(f"link {self.links[link_id].name}: system {src} is {kind}; "
                          "it is never commanded")
             return
-        if msg.get_srcComponent() != v.compid and mtype != "STATUSTEXT":
+        if msg.get_srcComponent() != v.compid and mtype not in _ANY_COMPONENT:
             return  # another component of that vehicle (camera, gimbal ...)
         if mtype == "HEARTBEAT":
             if msg.type == ML.MAV_TYPE_GCS:

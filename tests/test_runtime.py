@@ -1,0 +1,80 @@
+"""The runtime's dispatch: who is listened to, and what malformed input does (nothing bad)."""
+
+from __future__ import annotations
+
+import pytest
+
+from gcs_planner.runtime import Runtime
+from swarm_common.dialect import mavlink, new_codec
+
+ML = mavlink()
+
+
+@pytest.fixture()
+def rt(small_mission):
+    lines: list[str] = []
+    runtime = Runtime(small_mission, 1, log=lines.append)
+    runtime.add_link(0, "test")
+    runtime.lines = lines
+    return runtime
+
+
+def packet(msg, sysid=1, compid=1):
+    return msg.pack(new_codec(sysid, compid))
+
+
+def heartbeat(kind=ML.MAV_TYPE_QUADROTOR):
+    return ML.MAVLink_heartbeat_message(kind, ML.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 3, 3)
+
+
+def scan(cell=(3, 0), seq=0, part=0, parts=1, dets=()):
+    dx = [d[0] for d in dets] + [0] * (40 - len(dets))
+    dy = [d[1] for d in dets] + [0] * (40 - len(dets))
+    return ML.MAVLink_search_scan_message(0, seq, cell[0], cell[1], 0, 0, 300.0, part, parts,
+                                          len(dets), dx, dy)
+
+
+def test_the_planner_never_receives_the_truth(small_mission, rt):
+    assert small_mission.truth is not None and rt.mission.truth is None
+
+
+def test_a_stranger_is_logged_once_and_never_commanded(rt):
+    for _ in range(3):
+        rt.receive(0, packet(heartbeat(), sysid=42), 1.0)
+    rt.tick(1.0)
+    assert sum("system 42 is not in the mission" in line for line in rt.lines) == 1
+    assert 42 not in rt.vehicle_link
+    sent = [ML.MAVLink(None).parse_buffer(d) for _, d in rt.outgoing()]
+    assert all(m.get_type() == "HEARTBEAT" for msgs in sent for m in msgs or [])
+
+
+def test_another_ground_station_is_not_a_vehicle(rt):
+    rt.receive(0, packet(heartbeat(ML.MAV_TYPE_GCS), sysid=1), 1.0)
+    assert 1 not in rt.vehicle_link
+
+
+def test_scans_from_a_payload_component_are_taken_and_parts_assembled(rt):
+    rt.receive(0, packet(heartbeat()), 1.0)
+    rt.receive(0, packet(scan(dets=[(1, 0)], part=0, parts=2), compid=100), 1.0)
+    assert rt.search.slots[1].scan is None  # half a scan
+    rt.receive(0, packet(scan(dets=[(0, 2)], part=1, parts=2), compid=100), 1.0)
+    s = rt.search.slots[1].scan
+    assert s is not None and sorted(s.detections) == [(3, 2), (4, 0)]
+
+
+@pytest.mark.parametrize("bad", [scan(cell=(50, 0)), scan(parts=0), scan(part=3, parts=2),
+                                 scan(dets=[(5, 5)]),
+                                 ML.MAVLink_search_threat_message(0, 0, 1, 0, 0, -5.0)])
+def test_malformed_reports_are_logged_not_raised(rt, bad):
+    rt.receive(0, packet(heartbeat()), 1.0)
+    rt.receive(0, packet(bad), 1.0)
+    assert rt.search.slots[1].scan is None
+    assert any("malformed" in line for line in rt.lines)
+
+
+def test_junk_in_a_datagram_does_not_eat_the_next_one(rt):
+    hb = packet(heartbeat())
+    rt.receive(0, b"\xfd\x09\x00" + b"junk", 1.0)  # a torn frame start
+    rt.receive(0, hb, 1.0)
+    assert rt.vehicle_link.get(1) == 0
+    assert any("torn packet" in line or "bad data" in line for line in rt.lines)
