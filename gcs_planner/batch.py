@@ -22,7 +22,8 @@ from swarm_common.grid import Cell
 __all__ = ["BatchResult", "neighbours_in_range", "share_and_decide"]
 
 
-def neighbours_in_range(cells: dict[int, Cell], sysid: int, comm_range_cells: float) -> list[int]:
+def neighbours_in_range(cells: dict[int, Cell], sysid: int,
+                        comm_range_cells: float) -> list[int]:
     """System ids of the other UAVs whose cell is within communication range, sorted."""
     ci, cj = cells[sysid]
     return [s for s, (i, j) in sorted(cells.items())

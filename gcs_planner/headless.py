@@ -21,7 +21,7 @@ import numpy as np
 
 from gcs_planner.acoapf.agent import Agent, AgentConfig, Observation
 from gcs_planner.baselines import Lawnmower, RandomWalk
-from gcs_planner.batch import neighbours_in_range, share_and_decide
+from gcs_planner.batch import share_and_decide
 from gcs_planner.record import MissionRecord, ScanRecord
 from gcs_planner.reports import observation, threat_from_report
 from gcs_planner.summary import summarize
@@ -29,8 +29,7 @@ from swarm_common.grid import GridFrame
 from swarm_common.mission import Mission, MissionError
 from vehicle_sim.world import World, f32, sensor_rng, threat_report
 
-__all__ = ["METHODS", "HeadlessResult", "agent_rng", "make_agents", "neighbours_in_range",
-           "simulate"]  # neighbours_in_range re-exported from gcs_planner.batch
+__all__ = ["METHODS", "HeadlessResult", "agent_rng", "make_agents", "simulate"]
 
 METHODS = ("acoapf", "lawnmower", "random")
 

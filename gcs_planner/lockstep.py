@@ -44,7 +44,6 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
                  shared: bool = False, kill: dict[int, float] | None = None,
                  garbage: float = 0.0, max_sim_seconds: float | None = None,
                  on_traffic: Callable[[float, bytes], None] | None = None,
-                 fleet_factory: Callable | None = None,
                  echo_log: bool = False) -> LockstepResult:
     """Fly `mission` (with its truth, for the simulator) against the planner in lockstep."""
     from vehicle_sim.fleet import Fleet
@@ -59,7 +58,7 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
             print(line)
 
     now = EPOCH
-    fleet = (fleet_factory or Fleet)(mission, seed=seed, start_time=now)
+    fleet = Fleet(mission, seed=seed, start_time=now)
     runtime = Runtime(mission.without_truth(), seed, log=log, on_traffic=on_traffic)
     gcs_ends: dict[int, LoopbackEnd] = {}
     vehicle_ends: dict[int, LoopbackEnd] = {}

@@ -383,8 +383,3 @@ def redecide(tl: Timeline, mission: Mission, *, seed: int | None = None) -> Rede
             claims[m.uav_sysid] = d.cell
             steps[m.uav_sysid] = m.step + 1
     return RedecideResult(count, None)
-
-
-def flown_seconds(tl: Timeline) -> float:
-    return 0.0 if tl.first_t is None else tl.last_t - tl.first_t
-

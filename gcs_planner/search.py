@@ -102,7 +102,6 @@ class Search:
     round_step: int = 0
     round_started: float | None = None
     batch: int = 0
-    started_at: float | None = None
     _seen: np.ndarray | None = None
     _seen_count: int = 0
     round_times: list[float] = field(default_factory=list)  # when each round was decided
@@ -163,8 +162,6 @@ class Search:
 
     # ------------------------------------------------------------------ the loop
     def tick(self, now: float) -> None:
-        if self.started_at is None:
-            self.started_at = now
         for s in self.slots.values():
             if s.route and s.link.state is State.SEARCHING:
                 self._fly_home(s, now)
