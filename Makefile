@@ -37,7 +37,8 @@ headless: $(STAMP)
 		--json out/paper-summary.json --plot out/paper.png
 
 bench: $(STAMP)
-	$(VENV)/bin/gcs-planner bench missions/paper.yaml --seeds 20 --json out/bench.json
+	$(VENV)/bin/gcs-planner bench missions/paper.yaml --seeds 20 --json out/bench.json \
+		--plot out/bench-coverage.png
 	$(PY) benchmarks/bench_decide.py
 
 clean:

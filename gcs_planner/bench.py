@@ -18,7 +18,7 @@ import numpy as np
 from gcs_planner.headless import simulate
 from swarm_common.mission import Mission
 
-__all__ = ["METHODS", "PAPER", "checkpoints", "markdown_table", "run_bench"]
+__all__ = ["METHODS", "PAPER", "bench_figure", "checkpoints", "markdown_table", "run_bench"]
 
 
 @dataclass(frozen=True)
@@ -119,6 +119,24 @@ def markdown_table(rows: list[dict], steps: int) -> str:
     out.append("Cells: mean ± sample standard deviation (minimum) over the runs; coverage in %. "
                "The paper reports one run per case, coverage after 200 steps only.")
     return "\n".join(out)
+
+
+def bench_figure(path, rows: list[dict], title: str = ""):
+    """Fig. 4 over seeds: each method's mean coverage curve, ± one standard deviation
+    shaded, with the paper's two single-run figures marked at step 200."""
+    from gcs_planner.plots import coverage_figure
+
+    curves, spread = {}, {}
+    for m in METHODS:
+        mine = np.array([r["coverage_curve"] for r in rows if r["method"] == m.label])
+        if mine.size:
+            curves[m.label] = mine.mean(axis=0).tolist()
+            spread[m.label] = (mine.std(axis=0, ddof=1) if len(mine) > 1
+                               else np.zeros(mine.shape[1])).tolist()
+    steps = len(next(iter(curves.values()))) - 1
+    marks = {f"{label} ({100 * fig['coverage@200']:.2f} %)": (200, fig["coverage@200"])
+             for label, fig in PAPER.items()} if steps >= 200 else {}
+    return coverage_figure(path, curves, title=title, spread=spread, marks=marks)
 
 
 def print_progress(n: int, total: int, row: dict) -> None:

@@ -74,6 +74,10 @@ def cmd_bench(args) -> int:
     rows = run_bench(mission, args.seeds, workers=args.workers, progress=print_progress)
     table = markdown_table(rows, mission.steps)
     print(table)
+    if args.plot:
+        from gcs_planner.bench import bench_figure
+
+        print(f"figure: {bench_figure(args.plot, rows, f'{mission.name}: {args.seeds} seeds')}")
     if args.json:
         print(f"runs: {_write_json(args.json, {'mission': mission.name, 'rows': rows})}")
     return 0
@@ -246,6 +250,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int)
     p.add_argument("--workers", type=int, help="processes (default: the machine's cores)")
     p.add_argument("--json", help="write every run's figures here")
+    p.add_argument("--plot", help="write the mean coverage curves here (Fig. 4 over seeds)")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser(

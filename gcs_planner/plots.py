@@ -60,11 +60,24 @@ def paths_figure(path: str | Path, *, cols: int, rows: int, cell_size: float,
 
 
 def coverage_figure(path: str | Path, curves: Mapping[str, Sequence[float]],
-                    title: str = "") -> Path:
-    """Coverage rate (%) against decision step, one line per label."""
+                    title: str = "", spread: Mapping[str, Sequence[float]] | None = None,
+                    marks: Mapping[str, tuple[int, float]] | None = None) -> Path:
+    """Coverage rate (%) against decision step, one line per label.
+
+    `spread` (label -> standard deviation per step) shades mean ± sd; `marks` (label ->
+    (step, coverage)) puts single reported figures, such as the paper's, on the plot.
+    """
     fig, ax = plt.subplots(figsize=(7, 4))
     for label, curve in curves.items():
-        ax.plot(range(len(curve)), [100.0 * c for c in curve], label=label)
+        line, = ax.plot(range(len(curve)), [100.0 * c for c in curve], label=label)
+        if spread and label in spread:
+            lo = [100.0 * (c - s) for c, s in zip(curve, spread[label], strict=True)]
+            hi = [100.0 * (c + s) for c, s in zip(curve, spread[label], strict=True)]
+            ax.fill_between(range(len(curve)), lo, hi, color=line.get_color(), alpha=0.15)
+    for label, (step, value) in (marks or {}).items():
+        ax.plot([step], [100.0 * value], "k*", ms=10)
+        ax.annotate(label, (step, 100.0 * value), textcoords="offset points", xytext=(-8, 6),
+                    ha="right", fontsize=8)
     ax.set_xlabel("decision step")
     ax.set_ylabel("coverage rate / %")
     ax.set_ylim(0, 100)

@@ -54,13 +54,17 @@ def test_bad_usage_exits_2():
     assert run_cli("bench", str(MISSIONS / "small.yaml"), "--seeds", "0").returncode == 2
 
 
-def test_bench_table_has_every_method_and_the_paper_rows(small_mission):
+def test_bench_table_has_every_method_and_the_paper_rows(small_mission, tmp_path):
     rows = run_bench(small_mission, 2, workers=1)
     assert len(rows) == 8
     table = markdown_table(rows, small_mission.steps)
     for label in ("ACOAPF Case 1", "ACOAPF Case 2", "Lawnmower", "Random walk",
                   "Paper Case 1", "Paper Case 2", "coverage @40"):
         assert label in table
+    from gcs_planner.bench import bench_figure
+
+    path = bench_figure(tmp_path / "bench.png", rows)
+    assert path.stat().st_size > 10000
 
 
 def test_bench_table_statistics_by_hand():
