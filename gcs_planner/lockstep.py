@@ -7,7 +7,8 @@ and the same mission and seed give the same run, packet for packet.
 
 Options model the field's troubles: `drop` loses that fraction of packets in both
 directions (seeded), `kill` silences vehicles at given times, `shared` puts every vehicle
-on one link (like a mesh radio), `garbage` injects junk bytes on the links.
+on one link (like a mesh radio), `garbage` injects junk bytes on the links, `intercept`
+(link index, packet) -> False drops chosen packets from the ground station.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
                  shared: bool = False, kill: dict[int, float] | None = None,
                  garbage: float = 0.0, max_sim_seconds: float | None = None,
                  on_traffic: Callable[[float, bytes], None] | None = None,
+                 intercept: Callable[[int, bytes], bool] | None = None,
                  echo_log: bool = False) -> LockstepResult:
     """Fly `mission` (with its truth, for the simulator) against the planner in lockstep."""
     from vehicle_sim.fleet import Fleet
@@ -94,7 +96,8 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
                 runtime.receive(k, data, now)
         runtime.tick(now)
         for k, data in runtime.outgoing():
-            gcs_ends[k].send(data)
+            if intercept is None or intercept(k, data):
+                gcs_ends[k].send(data)
         for s in sysids:
             end = vehicle_ends[s]
             if shared:

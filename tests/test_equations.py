@@ -148,3 +148,52 @@ def test_pheromone_lazy_global_update_equals_eager():
             lazy.subtract(i, j, amount)
             eager[i, j] = np.maximum(eager[i, j] - amount, lo)
         np.testing.assert_allclose(lazy.full(), eager, rtol=0, atol=1e-5)  # float32 maps
+
+
+def test_eq7_and_eq8_force_on_an_agent_by_hand(small_mission):
+    """Attraction towards the strongest unconfirmed cell, repulsion from a known threat."""
+    from gcs_planner.acoapf.agent import Agent, AgentConfig, KnownThreat, Observation
+
+    a = Agent(AgentConfig.from_mission(small_mission), 1, (10, 10), 0.0,
+              np.random.default_rng(0))
+    hit = Observation(sysid=2, cell=(10, 10), radius=300.0, detections=frozenset({(12, 10)}))
+    a.observe(0, hit)
+    a.observe(0, hit)  # two detections: p = 0.81 / 0.82
+    p = 0.81 / 0.82
+    force, size = a.force(0)
+    # k_a (p - prior) / (1 - prior) towards +x (east); misses elsewhere give no attraction
+    assert force == pytest.approx([(p - 0.5) / 0.5, 0.0])
+    # a threat of radius 100 m centred 3 cells north of the UAV's cell centre: edge 2 cells
+    # away; d = 2 - d_0 (0.5) = 1.5 cells; K_r (1/1.5^2 - 1/(3 - 0.5)^2) = 3 (0.4444 - 0.16)
+    a2 = Agent(AgentConfig.from_mission(small_mission), 1, (10, 10), 0.0,
+               np.random.default_rng(0))
+    a2.observe(0, Observation(sysid=1, cell=(10, 10), radius=300.0, threats=(
+        KnownThreat(ident=0, x=1050.0, y=1350.0, radius=100.0),)))
+    force, size = a2.force(0)
+    assert force == pytest.approx([0.0, -3.0 * (1 / 1.5**2 - 1 / 2.5**2)])
+
+
+def test_eq10_sums_the_neighbours_before_the_floor(small_mission):
+    """Two ants one cell apart: each cell loses the sum of both Eq. 11 amounts."""
+    from gcs_planner.acoapf.agent import Agent, AgentConfig
+
+    a = Agent(AgentConfig.from_mission(small_mission), 1, (10, 10), 0.0,
+              np.random.default_rng(0))
+    a._local_update([(10, 10), (11, 10)])
+    tau = a.pheromone.full()
+    # cell (10, 10): 0.8 from the ant on it, 0.8 x 80/81 from the ant one cell east
+    assert tau[10, 10] == pytest.approx(10.0 - 0.8 - 0.8 * 80 / 81, abs=1e-5)
+    # cell (13, 10): 3 cells from the first ant (nothing), 2 from the second: 0.8 x 65/81
+    assert tau[13, 10] == pytest.approx(10.0 - 0.8 * 65 / 81, abs=1e-5)
+    assert tau[15, 10] == pytest.approx(10.0)
+
+
+def test_eq2_coverage_by_hand(small_mission):
+    from gcs_planner.record import MissionRecord, ScanRecord
+    from gcs_planner.summary import coverage_curve
+
+    rec = MissionRecord.for_mission(small_mission, 1, steps=2)
+    rec.scans = [ScanRecord(0, 1, (0, 0), 300.0),  # a corner: 11 cells of the 29
+                 ScanRecord(1, 1, (0, 0), 300.0),  # the same cells again: nothing new
+                 ScanRecord(2, 2, (10, 10), 300.0)]  # 29 new cells
+    assert coverage_curve(rec) == pytest.approx([11 / 400, 11 / 400, 40 / 400])

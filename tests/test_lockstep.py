@@ -98,3 +98,26 @@ def test_different_launch_origins_fly_the_same_cells_as_one_shared_origin(small_
         for sysid, v in live.fleet.vehicles.items():
             assert [s.cell for s in v.scans[: small_mission.steps + 1]] == \
                 live.record.vehicles[sysid].path
+
+
+def test_a_target_not_taken_up_is_sent_again_and_nothing_else_changes(small_mission):
+    """The first three position targets for UAV 1 are lost on the way: the planner sees no
+    echo and no motion, sends them again, and the mission is the headless one."""
+    from swarm_common.dialect import mavlink
+
+    ml = mavlink()
+    parser = ml.MAVLink(None)
+    dropped = []
+
+    def intercept(link: int, data: bytes) -> bool:
+        msg = parser.parse_buffer(data)[0]
+        if (link == 0 and msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED"
+                and len(dropped) < 3):
+            dropped.append(msg)
+            return False
+        return True
+
+    live = run_lockstep(small_mission, 2, intercept=intercept)
+    assert len(dropped) == 3
+    assert sum("UAV 1: target" in line and "sending again" in line for line in live.log) >= 1
+    same_decisions(live, simulate(small_mission, 2))

@@ -78,3 +78,16 @@ def test_junk_in_a_datagram_does_not_eat_the_next_one(rt):
     rt.receive(0, hb, 1.0)
     assert rt.vehicle_link.get(1) == 0
     assert any("torn packet" in line or "bad data" in line for line in rt.lines)
+
+
+def test_a_gcs_heartbeat_goes_out_at_1_hz_on_every_link(rt):
+    rt.add_link(1, "second")
+    for k in range(31):
+        rt.tick(100.0 + 0.1 * k)
+    beats: dict[int, int] = {}
+    for link, data in rt.outgoing():
+        for msg in ML.MAVLink(None).parse_buffer(data) or []:
+            if msg.get_type() == "HEARTBEAT":
+                assert msg.type == ML.MAV_TYPE_GCS and msg.get_srcSystem() == 255
+                beats[link] = beats.get(link, 0) + 1
+    assert beats == {0: 4, 1: 4}  # at 100.0, 101.0, 102.0 and 103.0
