@@ -180,6 +180,9 @@ class Search:
 
     def _go_home(self, s: Slot, now: float) -> None:
         """The search is over for this UAV: fly it home clear of every known threat."""
+        if s.frame is None:  # never reached the search (still climbing): plain RTL
+            self.out.end(s.sysid)
+            return
         threats: dict = {}
         for other in self.slots.values():
             threats.update(other.agent.threats)

@@ -121,3 +121,14 @@ def test_a_target_not_taken_up_is_sent_again_and_nothing_else_changes(small_miss
     assert len(dropped) == 3
     assert sum("UAV 1: target" in line and "sending again" in line for line in live.log) >= 1
     same_decisions(live, simulate(small_mission, 2))
+
+
+def test_coverage_goal_ends_the_search_early_and_everyone_lands(small_mission):
+    goal = dataclasses.replace(small_mission, planner=dataclasses.replace(
+        small_mission.planner, coverage_goal=0.5))
+    live = run_lockstep(goal, 1)
+    assert any("coverage goal 50.0 % reached" in line for line in live.log)
+    steps = {len(v.path) for v in live.record.vehicles.values()}
+    assert max(steps) < small_mission.steps
+    assert 0.5 <= live.summary["coverage"] < 0.7
+    assert all(v.state is State.DONE for v in live.runtime.vehicles.values())
