@@ -90,6 +90,7 @@ class Slot:
     home: Cell | None = None  # launch cell
     route: list[Cell] = field(default_factory=list)  # way home still to fly, after the search
     altitude: float = 0.0  # of the current target, above launch
+    target_local: tuple[float, float] | None = None  # target in its own frame, set on send
 
 
 @dataclass
@@ -143,9 +144,9 @@ class Search:
         return s.active and not s.done and s.link.state is State.SEARCHING
 
     def _position_ok(self, s: Slot) -> bool:
-        if s.frame is None or s.link.local is None:
+        if s.target_local is None or s.link.local is None:
             return False
-        n, e = s.frame.local_of_cell(s.target)
+        n, e = s.target_local
         return s.link.distance_to_local(n, e) <= self.mission.arrive_radius
 
     def _ready(self, s: Slot) -> bool:
@@ -157,8 +158,8 @@ class Search:
         self.out.fly_to(s.sysid, s.target, s.altitude)
         s.sent_at = now
         s.target_ok = False
-        n, e = s.frame.local_of_cell(s.target)
-        s.sent_distance = s.link.distance_to_local(n, e)
+        s.target_local = s.frame.local_of_cell(s.target)
+        s.sent_distance = s.link.distance_to_local(*s.target_local)
 
     # ------------------------------------------------------------------ the loop
     def tick(self, now: float) -> None:
@@ -210,7 +211,7 @@ class Search:
     def _keep_target(self, s: Slot, now: float) -> None:
         """Resend a target not taken up (no echo within a metre, no motion towards it)."""
         timeout = self.mission.planner.command_timeout_s
-        n, e = s.frame.local_of_cell(s.target)
+        n, e = s.target_local
         if not s.target_ok:
             echo = s.link.target_echo
             # motion counts only when clearly towards the target: a vehicle still settling

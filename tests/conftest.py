@@ -30,5 +30,13 @@ def small_dict():
     return copy.deepcopy(yaml.safe_load((MISSIONS / "small.yaml").read_text()))
 
 
+@pytest.fixture()
+def ls():
+    """The simulator's small fleet in lockstep with a fake ground station."""
+    from vehicle_sim.testing import Lockstep, small_mission
+
+    return Lockstep(small_mission())
+
+
 def build(data: dict, source: str = "test.yaml"):
     return mission_from_dict(data, source)

@@ -4,20 +4,11 @@ from __future__ import annotations
 
 import pytest
 
-from vehicle_sim.testing import Lockstep, small_mission
+from vehicle_sim.testing import Lockstep, acks, small_mission
 from vehicle_sim.vehicle import Mode
 
 GUIDED, LOITER, RTL, LAND, STABILIZE = 4, 5, 6, 9, 0
 ACCEPTED, TEMP_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
-
-
-@pytest.fixture
-def ls() -> Lockstep:
-    return Lockstep(small_mission())
-
-
-def acks(msgs, command):
-    return [m.result for m in msgs if m.get_type() == "COMMAND_ACK" and m.command == command]
 
 
 def test_heartbeat_identifies_an_arducopter_quad_at_1hz(ls):

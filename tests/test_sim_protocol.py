@@ -4,19 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from vehicle_sim.testing import Lockstep, small_mission
+from vehicle_sim.testing import Lockstep, acks
 
 GUIDED = 4
 GPI, LPN, HOME, ORIGIN, AUTOPILOT_VERSION = 33, 32, 242, 49, 148
-
-
-@pytest.fixture
-def ls() -> Lockstep:
-    return Lockstep(small_mission())
-
-
-def acks(msgs, command):
-    return [m.result for m in msgs if m.get_type() == "COMMAND_ACK" and m.command == command]
 
 
 def rate(ls: Lockstep, name: str, seconds: float = 10.0) -> float:

@@ -12,11 +12,6 @@ from vehicle_sim.vehicle import Mode
 GUIDED, LOITER = 4, 5
 
 
-@pytest.fixture
-def ls() -> Lockstep:
-    return Lockstep(small_mission())
-
-
 def command_acks(msgs):
     return [(m.command, m.result) for m in msgs if m.get_type() == "COMMAND_ACK"]
 

@@ -146,8 +146,7 @@ class Lockstep:
         return True
 
     def acks(self, sysid: int, command: int) -> list[int]:
-        return [m.result for m in self.inbox[sysid]
-                if m.get_type() == "COMMAND_ACK" and m.command == command]
+        return acks(self.inbox[sysid], command)
 
     def texts(self, sysid: int) -> list[str]:
         return [m.text for m in self.inbox[sysid] if m.get_type() == "STATUSTEXT"]
@@ -165,3 +164,8 @@ class Lockstep:
         self.send(sysid, self.gcs.takeoff(sysid, alt))
         if not self.run_until(lambda: abs(v.position_ned[2] + alt) < 1e-6, 120.0):
             raise AssertionError(f"vehicle {sysid} did not reach {alt} m")
+
+
+def acks(msgs, command: int) -> list[int]:
+    """The results of the COMMAND_ACKs for `command` among `msgs`, in order."""
+    return [m.result for m in msgs if m.get_type() == "COMMAND_ACK" and m.command == command]
