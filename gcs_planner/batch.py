@@ -62,6 +62,9 @@ def share_and_decide(*, agents: dict[int, Agent], steps: dict[int, int],
             confirmations.append((steps[s], s, cell, p))
     decisions: dict[int, Decision] = {}
     ended: list[int] = []
+    roster = sorted(agents)
+    for s in sorted(scans):
+        agents[s].update_roster(steps[s], roster)
     for s in sorted(scans):
         if steps[s] >= last_step:
             ended.append(s)

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from swarm_common import SwarmError
-from swarm_common.mission import Mission, MissionError, load_mission
+from swarm_common.mission import METHODS, Mission, MissionError, load_mission
 
 __all__ = ["main"]
 
@@ -36,12 +36,16 @@ def _write_json(path: str | Path, data) -> Path:
     return path
 
 
-def _mission(path: str, case: int | None = None, steps: int | None = None) -> Mission:
+def _mission(path: str, case: int | None = None, steps: int | None = None,
+             method: str | None = None) -> Mission:
+    """The mission file with the command line's overrides: `--case` means the paper's rules."""
     import dataclasses
 
     m = load_mission(path)
     if case is not None:
-        m = dataclasses.replace(m, case=case)
+        m = dataclasses.replace(m, case=case, method="acoapf")
+    if method is not None:
+        m = dataclasses.replace(m, method=method)
     if steps is not None:
         m = dataclasses.replace(m, steps=steps)
     return m
@@ -51,8 +55,8 @@ def cmd_simulate(args) -> int:
     from gcs_planner.headless import simulate
     from gcs_planner.summary import format_summary
 
-    mission = _mission(args.mission, args.case, args.steps)
-    result = simulate(mission, args.seed, method=args.method)
+    mission = _mission(args.mission, args.case, args.steps, args.method)
+    result = simulate(mission, args.seed)
     print(format_summary(result.summary))
     if args.json:
         print(f"summary: {_write_json(args.json, result.summary)}")
@@ -127,7 +131,7 @@ def cmd_run(args) -> int:
     from gcs_planner.live import run_live
     from gcs_planner.transport import open_link
 
-    mission = _mission(args.mission, args.case, args.steps)
+    mission = _mission(args.mission, args.case, args.steps, args.method)
     urls = args.connect or [f"udpin:127.0.0.1:{args.port_base + k}"
                             for k in range(len(mission.uavs))]
     links = []
@@ -153,7 +157,7 @@ def cmd_demo(args) -> int:
     from gcs_planner.demo import run_demo
     from swarm_common.mission import scaled
 
-    mission = _mission(args.mission, args.case, args.steps)
+    mission = _mission(args.mission, args.case, args.steps, args.method)
     if mission.truth is None:
         raise MissionError(f"{args.mission}: truth: missing (the simulator needs it)")
     if args.scale != 1.0:
@@ -221,8 +225,11 @@ def cmd_replay(args) -> int:
 def _mission_args(p: argparse.ArgumentParser, *, seed_help: str = "run seed") -> None:
     """The arguments every flying command shares: the mission, its seed, case and length."""
     p.add_argument("--seed", type=int, default=1, help=seed_help)
-    p.add_argument("--case", type=int, choices=(1, 2), help="the paper's case (default: the "
-                                                           "mission's)")
+    p.add_argument("--case", type=int, choices=(1, 2),
+                   help="fly the paper's ACOAPF rules, Case 1 or 2 (default: the mission's "
+                        "method and case)")
+    p.add_argument("--method", choices=METHODS,
+                   help="search method (default: the mission's `method`)")
     p.add_argument("--steps", type=int, help="decision steps (default: the mission's)")
 
 
@@ -237,8 +244,6 @@ def build_parser() -> argparse.ArgumentParser:
                               "--seed 1 --json out.json --plot out.png")
     p.add_argument("mission")
     _mission_args(p)
-    p.add_argument("--method", choices=("acoapf", "lawnmower", "random"), default="acoapf",
-                   help="acoapf (default) or a baseline")
     p.add_argument("--json", help="write the summary here")
     p.add_argument("--plot", help="write the paths figure here (and <stem>_coverage.png)")
     p.set_defaults(func=cmd_simulate)

@@ -26,12 +26,10 @@ from gcs_planner.record import MissionRecord, ScanRecord
 from gcs_planner.reports import observation, threat_from_report
 from gcs_planner.summary import summarize
 from swarm_common.grid import GridFrame
-from swarm_common.mission import Mission, MissionError
+from swarm_common.mission import METHODS, Mission, MissionError
 from vehicle_sim.world import World, f32, sensor_rng, threat_report
 
 __all__ = ["METHODS", "HeadlessResult", "agent_rng", "make_agents", "simulate"]
-
-METHODS = ("acoapf", "lawnmower", "random")
 
 
 def agent_rng(seed: int, sysid: int) -> np.random.Generator:
@@ -39,8 +37,9 @@ def agent_rng(seed: int, sysid: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([int(seed), 0xAC0A, int(sysid)]))
 
 
-def make_agents(mission: Mission, seed: int, method: str = "acoapf") -> list[Agent]:
-    """One agent per UAV, in system-id order."""
+def make_agents(mission: Mission, seed: int, method: str | None = None) -> list[Agent]:
+    """One agent per UAV, in system-id order, running `method` (default the mission's)."""
+    method = method or mission.method
     config = AgentConfig.from_mission(mission)
     uavs = sorted(mission.uavs, key=lambda u: u.sysid)
     agents: list[Agent] = []
@@ -70,7 +69,7 @@ class HeadlessResult:
 
 
 def simulate(mission: Mission, seed: int, *, case: int | None = None, steps: int | None = None,
-             method: str = "acoapf",
+             method: str | None = None,
              progress: Callable[[int, int], None] | None = None,
              clock: Callable[[], float] | None = None) -> HeadlessResult:
     """Run one seeded mission headless; returns the record, its summary and the agents.
@@ -84,9 +83,11 @@ def simulate(mission: Mission, seed: int, *, case: int | None = None, steps: int
         mission = dataclasses.replace(mission, case=case)
     if steps is not None:
         mission = dataclasses.replace(mission, steps=steps)
+    if method is not None:
+        mission = dataclasses.replace(mission, method=method)
     grid = GridFrame(mission.grid, mission.origin)
     world = World(grid, mission.sensor, mission.truth)
-    agents = make_agents(mission, seed, method)
+    agents = make_agents(mission, seed)
     sensors = {a.sysid: sensor_rng(seed, a.sysid) for a in agents}
     record = MissionRecord.for_mission(mission, seed)
     radius = f32(mission.sensor.radius)

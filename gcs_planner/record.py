@@ -45,6 +45,7 @@ class MissionRecord:
     steps: int
     seed: int
     case: int
+    method: str = "acoapf"
     vehicles: dict[int, VehicleRecord] = field(default_factory=dict)
     scans: list[ScanRecord] = field(default_factory=list)
     confirmations: list[tuple[int, int, Cell]] = field(default_factory=list)  # step, sysid, cell
@@ -55,7 +56,7 @@ class MissionRecord:
         rec = cls(name=mission.name, cols=mission.grid.cols, rows=mission.grid.rows,
                   cell_size=mission.grid.cell_size, d_min=mission.acoapf.d_min,
                   steps=mission.steps if steps is None else steps, seed=seed,
-                  case=mission.case if case is None else case)
+                  case=mission.case if case is None else case, method=mission.method)
         for u in mission.uavs:
             rec.vehicles[u.sysid] = VehicleRecord(sysid=u.sysid)
         return rec

@@ -20,6 +20,7 @@ that holds no MAVLink packets with plausible timestamps is rejected (`LogError`)
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections import defaultdict
 from dataclasses import dataclass, field
@@ -35,7 +36,7 @@ from swarm_common import SwarmError
 from swarm_common.dialect import mavlink
 from swarm_common.geo import LatLon
 from swarm_common.grid import Cell, GridFrame, VehicleFrame
-from swarm_common.mission import Grid, Mission, Origin
+from swarm_common.mission import METHOD_IDS, Grid, Mission, Origin
 
 __all__ = ["Divergence", "LogError", "Timeline", "read_log", "record_of", "redecide"]
 
@@ -46,6 +47,8 @@ _SNIFF_BYTES = 65536
 
 class LogError(SwarmError):
     """The file is not a readable MAVLink tlog."""
+
+_METHOD_NAMES = {v: k for k, v in METHOD_IDS.items()}
 
 
 @dataclass
@@ -63,6 +66,7 @@ class Header:
     case: int
     origin: LatLon
     mission_hash: int | None = None
+    method: str = "acoapf"
 
 
 @dataclass
@@ -171,7 +175,8 @@ def _take(tl: Timeline, msg, t: float, pending, threats, last_mode) -> None:
                                d_min=msg.d_min, steps=msg.steps, seed=msg.seed,
                                case=msg.search_case,
                                origin=LatLon(msg.origin_lat * 1e-7, msg.origin_lon * 1e-7),
-                               mission_hash=msg.mission_hash)
+                               mission_hash=msg.mission_hash,
+                               method=_METHOD_NAMES.get(getattr(msg, "method", 0), "acoapf"))
         elif kind == "SEARCH_DECISION":
             tl.journal.append((tl.messages, msg))
         elif kind == "SEARCH_TARGET":
@@ -221,13 +226,15 @@ def _take(tl: Timeline, msg, t: float, pending, threats, last_mode) -> None:
 
 # ---------------------------------------------------------------------------- the record
 
-def header_of(mission: Mission, seed: int | None = None, case: int | None = None) -> Header:
+def header_of(mission: Mission, seed: int | None = None, case: int | None = None,
+              method: str | None = None) -> Header:
     return Header(name=mission.name, cols=mission.grid.cols, rows=mission.grid.rows,
                   cell_size=mission.grid.cell_size, sensor_radius=mission.sensor.radius,
                   d_min=mission.acoapf.d_min, steps=mission.steps,
                   seed=seed if seed is not None else 0,
                   case=case if case is not None else mission.case,
-                  origin=LatLon(mission.origin.lat, mission.origin.lon))
+                  origin=LatLon(mission.origin.lat, mission.origin.lon),
+                  method=method if method is not None else mission.method)
 
 
 def grid_of(h: Header) -> GridFrame:
@@ -239,7 +246,8 @@ def effective_header(tl: Timeline, mission: Mission | None) -> Header:
     if mission is not None:
         logged = tl.header
         return header_of(mission, seed=logged.seed if logged else 0,
-                         case=logged.case if logged else mission.case)
+                         case=logged.case if logged else mission.case,
+                         method=logged.method if logged else mission.method)
     if tl.header is None:
         raise LogError(f"{tl.path}: the log has no SEARCH_MISSION record; give --mission to "
                        "say which grid it flew")
@@ -250,7 +258,8 @@ def record_of(tl: Timeline, mission: Mission | None = None) -> MissionRecord:
     """The live run's MissionRecord, rebuilt from the log."""
     h = effective_header(tl, mission)
     rec = MissionRecord(name=h.name, cols=h.cols, rows=h.rows, cell_size=h.cell_size,
-                        d_min=h.d_min, steps=h.steps, seed=h.seed, case=h.case)
+                        d_min=h.d_min, steps=h.steps, seed=h.seed, case=h.case,
+                        method=h.method)
     sysids = sorted({u.sysid for u in mission.uavs} if mission is not None else
                     tl.vehicles | {m.uav_sysid for _, m in tl.journal})
     for s in sysids:
@@ -331,7 +340,9 @@ def redecide(tl: Timeline, mission: Mission, *, seed: int | None = None) -> Rede
     h = effective_header(tl, mission)
     seed = h.seed if seed is None else seed
     grid = GridFrame(mission.grid, mission.origin)
-    agents = {a.sysid: a for a in make_agents(mission, seed)}
+    # the method and case the log says it flew
+    flown = dataclasses.replace(mission, method=h.method, case=h.case)
+    agents = {a.sysid: a for a in make_agents(flown, seed)}
     cells = {u.sysid: u.cell for u in mission.uavs}
     claims: dict[int, Cell | None] = dict.fromkeys(cells)
     steps = dict.fromkeys(cells, 0)

@@ -24,7 +24,7 @@ from gcs_planner.reports import threat_from_report
 from gcs_planner.search import CompletedScan, Outputs, Search, Slot
 from swarm_common.dialect import mavlink, new_codec, reset_parser
 from swarm_common.grid import Cell, GridFrame
-from swarm_common.mission import Mission
+from swarm_common.mission import METHOD_IDS, Mission
 
 __all__ = ["GCS_COMPID", "GCS_SYSID", "Runtime"]
 
@@ -254,7 +254,8 @@ class Runtime:
             m.fingerprint(), self.seed % 2**32, int(round(m.origin.lat * 1e7)),
             int(round(m.origin.lon * 1e7)), m.grid.cell_size, m.sensor.radius, m.acoapf.d_min,
             m.grid.cols,
-            m.grid.rows, m.steps, len(m.uavs), m.case, m.name.encode()[:16])
+            m.grid.rows, m.steps, len(m.uavs), m.case, m.name.encode()[:16],
+            METHOD_IDS[m.method])
 
     # ------------------------------------------------------------------ time
     def tick(self, now: float) -> None:

@@ -31,7 +31,7 @@ __all__ = ["SUMMARY_KEYS", "coverage_curve", "format_summary", "summarize"]
 SUMMARY_KEYS = (
     "mission", "coverage", "coverage_curve", "targets_total", "targets_found",
     "false_targets", "threat_incursions", "collisions", "min_separation_m", "steps",
-    "vehicles", "vehicles_lost", "seed", "case", "decisions", "confirmed_cells",
+    "vehicles", "vehicles_lost", "seed", "case", "method", "decisions", "confirmed_cells",
 )
 
 _RULE_NAMES = {0: "heuristic", 1: "deterministic", 2: "escape", 3: "hold"}
@@ -153,6 +153,7 @@ def summarize(record: MissionRecord, truth: Truth | None = None,
         "vehicles_lost": sum(1 for v in record.vehicles.values() if v.lost_step is not None),
         "seed": record.seed,
         "case": record.case,
+        "method": record.method,
         "decisions": {name: decisions.get(name, 0) for name in _RULE_NAMES.values()},
         "confirmed_cells": [list(c) for c in confirmed],
     }
@@ -172,6 +173,11 @@ def summarize(record: MissionRecord, truth: Truth | None = None,
     return out
 
 
+def _method_label(summary: dict) -> str:
+    method = summary.get("method", "acoapf")
+    return f"ACOAPF case {summary['case']}" if method == "acoapf" else method
+
+
 def format_summary(summary: dict) -> str:
     """A few readable lines of a summary (the JSON holds everything)."""
 
@@ -181,7 +187,7 @@ def format_summary(summary: dict) -> str:
     curve = summary["coverage_curve"]
     marks = [k for k in (50, 100, 200) if k < len(curve)]
     lines = [
-        f"mission {summary['mission']}: case {summary['case']}, seed {summary['seed']}, "
+        f"mission {summary['mission']}: {_method_label(summary)}, seed {summary['seed']}, "
         f"{summary['vehicles']} UAVs, {summary['steps']} steps",
         f"  coverage        {pct(summary['coverage'])}"
         + ("  (" + ", ".join(f"step {k}: {pct(curve[k])}" for k in marks) + ")" if marks else ""),

@@ -29,6 +29,8 @@ import yaml
 from swarm_common import SwarmError
 
 __all__ = [
+    "METHODS",
+    "METHOD_IDS",
     "Acoapf",
     "Flight",
     "Grid",
@@ -53,6 +55,11 @@ __all__ = [
 class MissionError(SwarmError, ValueError):
     """A mission file (or mission dict) is malformed; the message names file and field."""
 
+
+# Search methods a mission may name, with the number SEARCH_MISSION.method logs for each
+# (append only: a log's number must keep its meaning).
+METHOD_IDS = {"acoapf": 0, "lawnmower": 1, "random": 2}
+METHODS = tuple(METHOD_IDS)
 
 # --------------------------------------------------------------------------- checks
 # A check takes the value and returns None when it is fine, or the complaint.
@@ -297,6 +304,9 @@ class Mission:
     planner: Planner = _f(None, "ground-station timeouts")
     steps: int = _f(200, "decision steps of the search (paper: 200)", _ge(1))
     case: int = _f(2, "1: no eta and no N_T rule; 2: full ACOAPF (Section 3)", _one_of(1, 2))
+    method: str = _f("acoapf", "search method every UAV's agent runs: 'acoapf' (the paper's "
+                     "rules, Case 1 or 2 by `case`) or a baseline ('lawnmower', 'random')",
+                     _one_of(*METHODS))
     truth: Truth | None = _f(None, "ground truth; absent in a planner-only mission")
 
     # ------------------------------------------------------------------ helpers
@@ -327,7 +337,10 @@ class Mission:
         airframe or the ground station's timeouts."""
         data = mission_to_dict(self)
         keep = ("origin", "grid", "sensor", "uavs", "acoapf", "steps", "case")
-        text = yaml.safe_dump({k: data[k] for k in keep}, sort_keys=True)
+        text_data = {k: data[k] for k in keep}
+        if self.method != "acoapf":  # logs of the paper's rules keep their fingerprint
+            text_data["method"] = self.method
+        text = yaml.safe_dump(text_data, sort_keys=True)
         return int.from_bytes(hashlib.sha256(text.encode()).digest()[:4], "little")
 
 

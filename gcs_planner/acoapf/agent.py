@@ -216,6 +216,13 @@ class Agent:
         for t in obs.threats:
             self.threats.setdefault(t.ident, t)
 
+    def update_roster(self, step: int, alive: Sequence[int]) -> None:
+        """The system ids still in the search at `step` (sorted), told before every decision.
+
+        The paper's ant ignores it; methods that divide the area among the UAVs re-divide
+        when someone drops out.
+        """
+
     def take_confirmed(self) -> list[Cell]:
         """Cells confirmed since the last call (own or shared observations)."""
         out, self._new_confirmed = self._new_confirmed, []

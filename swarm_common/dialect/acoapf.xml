@@ -73,6 +73,8 @@
       <field type="uint8_t" name="uav_count">Number of UAVs in the mission.</field>
       <field type="uint8_t" name="search_case">1 or 2, the paper's case.</field>
       <field type="char[16]" name="name">Mission name.</field>
+      <extensions/>
+      <field type="uint8_t" name="method">Search method: 0 the paper's ACOAPF (search_case gives the case), other values as swarm_common.mission.METHOD_IDS.</field>
     </message>
     <message id="43003" name="SEARCH_DECISION">
       <description>Ground station: one entry of the planner's decision journal, normally one ACOAPF decision of one UAV's agent, sent with its position target. Entries with the same batch were decided together: their scans were shared first, then they decided in system-id order.</description>
