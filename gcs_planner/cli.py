@@ -222,6 +222,17 @@ def cmd_replay(args) -> int:
     return code
 
 
+def cmd_missions(args) -> int:
+    from swarm_common.mission import packaged_missions
+
+    for name, path in packaged_missions().items():
+        m = load_mission(path)
+        g = m.grid
+        print(f"{name:<8} {len(m.uavs)} UAVs, {g.cols} x {g.rows} cells of {g.cell_size:g} m, "
+              f"{m.steps} steps  {path}")
+    return 0
+
+
 def _mission_args(p: argparse.ArgumentParser, *, seed_help: str = "run seed") -> None:
     """The arguments every flying command shares: the mission, its seed, case and length."""
     p.add_argument("--seed", type=int, default=1, help=seed_help)
@@ -287,7 +298,9 @@ def build_parser() -> argparse.ArgumentParser:
         "demo", help="start vehicle-sim on loopback UDP and fly the mission against it",
         epilog="example: gcs-planner demo missions/paper.yaml --scale 0.1 --speedup 40 "
                "--out demo-out")
-    p.add_argument("mission", nargs="?", default="missions/paper.yaml")
+    p.add_argument("mission", nargs="?", default="paper",
+                   help="a mission file or a shipped mission's name (default: paper; see "
+                        "`gcs-planner missions`)")
     p.add_argument("--speedup", type=float, default=10.0,
                    help="the simulated vehicles' clock against the wall (default 10)")
     p.add_argument("--scale", type=float, default=1.0,
@@ -314,6 +327,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="URL", help="re-emit the vehicles' traffic to this link")
     p.add_argument("--speed", type=float, default=1.0, help="times the recorded pace")
     p.set_defaults(func=cmd_replay)
+    p = sub.add_parser("missions", help="list the missions shipped with the package (any "
+                                        "command takes one by name, e.g. `demo small`)")
+    p.set_defaults(func=cmd_missions)
     return parser
 
 

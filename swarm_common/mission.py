@@ -31,11 +31,14 @@ from swarm_common import SwarmError
 __all__ = [
     "METHODS",
     "METHOD_IDS",
+    "MISSIONS_DIR",
     "Acoapf",
     "Flight",
     "Grid",
     "Mission",
     "MissionError",
+    "packaged_missions",
+    "resolve_mission_path",
     "Origin",
     "Planner",
     "Sensor",
@@ -519,9 +522,38 @@ def mission_from_dict(data: Any, source: str = "<mission>") -> Mission:
         raise MissionError(f"{source}: {exc}") from None
 
 
-def load_mission(path: str | Path) -> Mission:
-    """Read a mission file. Raises MissionError naming the file and the field."""
+MISSIONS_DIR = Path(__file__).with_name("missions")
+"""The missions shipped inside the package (`missions/` at the top of the repository is a
+link to this folder, so the paths in the README work from a checkout too)."""
+
+
+def packaged_missions() -> dict[str, Path]:
+    """The shipped missions by name (the file's stem): {"paper": .../paper.yaml, ...}."""
+    return {p.stem: p for p in sorted(MISSIONS_DIR.glob("*.yaml"))}
+
+
+def resolve_mission_path(path: str | Path) -> Path:
+    """`path` if it exists; else the shipped mission it names.
+
+    A shipped mission is named by its stem (`paper`), its file name (`paper.yaml`) or the
+    repository path the README uses (`missions/paper.yaml`), so those work from any folder.
+    Anything else comes back unchanged (and then fails to load, naming the path)."""
     path = Path(path)
+    if path.exists():
+        return path
+    if path.parent in (Path("."), Path("missions")):
+        stem = path.name[:-5] if path.name.endswith(".yaml") else path.name
+        shipped = packaged_missions().get(stem)
+        if shipped is not None and path.suffix in ("", ".yaml"):
+            return shipped
+    return path
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Read a mission file (or a shipped one by name, see `resolve_mission_path`).
+
+    Raises MissionError naming the file and the field."""
+    path = resolve_mission_path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
