@@ -21,6 +21,7 @@ EDGES = {
     "swarm_common/dialect/__init__.py",  # generates code on disk once
     "gcs_planner/cli.py", "gcs_planner/bench.py", "gcs_planner/transport.py",
     "gcs_planner/live.py", "gcs_planner/demo.py", "gcs_planner/replay_out.py",
+    "gcs_planner/sitl.py",  # starts ArduCopter SITL processes
     "vehicle_sim/server.py", "vehicle_sim/cli.py",
 }
 
