@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from swarm_common import SwarmError
-from swarm_common.mission import METHODS, Mission, MissionError, load_mission
+from swarm_common.mission import METHODS, Mission, MissionError, check_budget, load_mission
 
 __all__ = ["main"]
 
@@ -48,6 +48,7 @@ def _mission(path: str, case: int | None = None, steps: int | None = None,
         m = dataclasses.replace(m, method=method)
     if steps is not None:
         m = dataclasses.replace(m, steps=steps)
+        check_budget(m, f"{path} with --steps {steps}")
     return m
 
 
@@ -128,10 +129,10 @@ def _finish_live(args, mission, result, extra_files=None) -> int:
 
 
 def cmd_run(args) -> int:
+    mission = _mission(args.mission, args.case, args.steps, args.method)  # fail before imports
     from gcs_planner.live import run_live
     from gcs_planner.transport import open_link
 
-    mission = _mission(args.mission, args.case, args.steps, args.method)
     urls = args.connect or [f"udpin:127.0.0.1:{args.port_base + k}"
                             for k in range(len(mission.uavs))]
     links = []
@@ -154,7 +155,6 @@ def cmd_run(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from gcs_planner.demo import run_demo
     from swarm_common.mission import scaled
 
     mission = _mission(args.mission, args.case, args.steps, args.method)
@@ -162,6 +162,9 @@ def cmd_demo(args) -> int:
         raise MissionError(f"{args.mission}: truth: missing (the simulator needs it)")
     if args.scale != 1.0:
         mission = scaled(mission, args.scale)
+        check_budget(mission, f"{args.mission} with --scale {args.scale:g}")
+    from gcs_planner.demo import run_demo
+
     out = Path(args.out)
     print(f"demo: {mission.name}, {len(mission.uavs)} UAVs, {mission.steps} steps, "
           f"cells of {mission.grid.cell_size:g} m, vehicles at {args.speedup:g}x real time; "

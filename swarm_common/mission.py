@@ -27,6 +27,15 @@ from typing import Any
 import yaml
 
 from swarm_common import SwarmError
+from swarm_common.limits import (
+    MAX_INT,
+    MAX_MAGNITUDE,
+    LimitError,
+    budget_problem,
+    load_yaml,
+    read_bounded,
+    short,
+)
 
 __all__ = [
     "METHODS",
@@ -47,6 +56,7 @@ __all__ = [
     "Truth",
     "Uav",
     "VehicleModel",
+    "check_budget",
     "dump_mission",
     "load_mission",
     "mission_from_dict",
@@ -371,13 +381,17 @@ def _join(path: str, key: str) -> str:
 def _number(value: Any, path: str, kind: type) -> Any:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise _Fail(path, f"must be {'an integer' if kind is int else 'a number'}, "
-                    f"got {type(value).__name__} {value!r}")
+                    f"got {type(value).__name__} {short(value)}")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise _Fail(path, f"must be finite, got {value!r}")
     if kind is int:
         if isinstance(value, float) and not value.is_integer():
             raise _Fail(path, f"must be an integer, got {value!r}")
+        if abs(value) > MAX_INT:
+            raise _Fail(path, f"must be at most 2^53 in magnitude, got {short(value)}")
         return int(value)
-    if not math.isfinite(value):
-        raise _Fail(path, f"must be finite, got {value!r}")
+    if abs(value) > MAX_MAGNITUDE:
+        raise _Fail(path, f"must be at most {MAX_MAGNITUDE:g} in magnitude, got {short(value)}")
     return float(value)
 
 
@@ -402,7 +416,7 @@ def _convert(tp: Any, value: Any, path: str) -> Any:
         return tuple(_convert(a, v, f"{path}[{i}]") for i, (a, v) in pairs)
     if tp is bool:
         if not isinstance(value, bool):
-            raise _Fail(path, f"must be true or false, got {value!r}")
+            raise _Fail(path, f"must be true or false, got {short(value)}")
         return value
     if tp in (int, float):
         return _number(value, path, tp)
@@ -422,7 +436,8 @@ def _build(cls: type, data: Any, path: str) -> Any:
     names = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(map(str, data)) - names)
     if unknown:
-        raise _Fail(_join(path, unknown[0]), f"unknown field (known: {', '.join(sorted(names))})")
+        raise _Fail(_join(path, unknown[0][:40] + ('...' if len(unknown[0]) > 40 else '')),
+                    f"unknown field (known: {', '.join(sorted(names))})")
     values = {}
     for f in dataclasses.fields(cls):
         fpath = _join(path, f.name)
@@ -436,7 +451,7 @@ def _build(cls: type, data: Any, path: str) -> Any:
         if check is not None and value is not None:
             problem = check(value)
             if problem:
-                raise _Fail(fpath, f"{problem}, got {value!r}")
+                raise _Fail(fpath, f"{problem}, got {short(value)}")
         values[f.name] = value
     return cls(**values)
 
@@ -517,6 +532,7 @@ def mission_from_dict(data: Any, source: str = "<mission>") -> Mission:
         if not mission.name:
             mission = dataclasses.replace(mission, name=Path(source).stem)
         _check_mission(mission)
+        check_budget(mission, source)
         return mission
     except _Fail as exc:
         raise MissionError(f"{source}: {exc}") from None
@@ -549,24 +565,37 @@ def resolve_mission_path(path: str | Path) -> Path:
     return path
 
 
+def check_budget(mission: Mission, source: str = "<mission>") -> None:
+    """MissionError if the mission is beyond this machine's memory or the time budget
+    (`swarm_common.limits`): call again after overriding steps, grid or UAVs."""
+    g = mission.grid
+    problem = budget_problem(cols=g.cols, rows=g.rows, cell_size=g.cell_size,
+                             radius=mission.sensor.radius, d_t=mission.acoapf.d_t,
+                             uavs=len(mission.uavs), steps=mission.steps)
+    if problem is not None:
+        raise MissionError(f"{source}: {problem[0]}: {problem[1]}")
+
+
 def load_mission(path: str | Path) -> Mission:
     """Read a mission file (or a shipped one by name, see `resolve_mission_path`).
 
-    Raises MissionError naming the file and the field."""
+    Raises MissionError naming the file and the field. The file is untrusted: its size,
+    nesting, alias expansion and numbers are bounded (`swarm_common.limits`), so any file
+    fails fast with one line, never a traceback."""
     path = resolve_mission_path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        data = load_yaml(read_bounded(path))
     except OSError as exc:
         raise MissionError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise MissionError(f"{path}: not a text file") from None
-    try:
-        data = yaml.safe_load(text)
+    except LimitError as exc:
+        raise MissionError(f"{path}: {exc}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}: " if mark is not None else ""
-        raise MissionError(f"{path}: {where}not valid YAML: "
-                           f"{getattr(exc, 'problem', None) or exc}") from None
+        first = (str(getattr(exc, "problem", None) or exc).splitlines() or [""])[0]
+        raise MissionError(f"{path}: {where}not valid YAML: {first[:120]}") from None
+    except RecursionError:
+        raise MissionError(f"{path}: nested too deeply") from None
     return mission_from_dict(data, str(path))
 
 
