@@ -1,7 +1,9 @@
 """gcs-planner: the ground station's command line. Thin: parse, build, run, exit code.
 
-Exit codes: 0 success, 1 a check failed (e.g. replay --redecide found a divergence),
-2 bad usage or bad input (mission file, log file), 130 interrupted.
+Exit codes: 0 success (for run and demo: every vehicle completed its search), 1 a check
+failed (e.g. replay --redecide found a divergence), 2 bad usage or bad input (mission file,
+log file), 3 the mission ended but not every vehicle completed its search (one was lost,
+taken over by another hand, or failed), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -14,7 +16,9 @@ from pathlib import Path
 from swarm_common import SwarmError
 from swarm_common.mission import METHODS, Mission, MissionError, check_budget, load_mission
 
-__all__ = ["main"]
+__all__ = ["EXIT_INCOMPLETE", "main"]
+
+EXIT_INCOMPLETE = 3  # a vehicle was lost, taken over or failed: not every search completed
 
 EXAMPLES = """\
 examples:
@@ -125,7 +129,14 @@ def _finish_live(args, mission, result, extra_files=None) -> int:
         for p in write_figures(args.plot, record=result.runtime.record, summary=result.summary,
                                truth=mission.truth):
             print(f"figure: {p}")
-    return 130 if result.interrupted else 0
+    if result.interrupted:
+        return 130
+    outcomes = result.runtime.outcomes()
+    short = {k: o for k, o in outcomes.items() if o != "completed"}
+    if short:
+        print("not completed: " + ", ".join(f"UAV {k} {o}" for k, o in sorted(short.items())))
+        return EXIT_INCOMPLETE
+    return 0
 
 
 def cmd_run(args) -> int:

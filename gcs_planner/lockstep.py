@@ -8,7 +8,9 @@ and the same mission and seed give the same run, packet for packet.
 Options model the field's troubles: `drop` loses that fraction of packets in both
 directions (seeded), `kill` silences vehicles at given times, `shared` puts every vehicle
 on one link (like a mesh radio), `garbage` injects junk bytes on the links, `intercept`
-(link index, packet) -> False drops chosen packets from the ground station.
+(link index, packet) -> False drops chosen packets from the ground station, `stranger`
+(now, fleet) is called every tick to act as someone else on the vehicles' links (another
+ground station, a forger).
 """
 
 from __future__ import annotations
@@ -46,7 +48,8 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
                  garbage: float = 0.0, max_sim_seconds: float | None = None,
                  on_traffic: Callable[[float, bytes], None] | None = None,
                  intercept: Callable[[int, bytes], bool] | None = None,
-                 echo_log: bool = False) -> LockstepResult:
+                 echo_log: bool = False,
+                 stranger: Callable[[float, object], None] | None = None) -> LockstepResult:
     """Fly `mission` (with its truth, for the simulator) against the planner in lockstep."""
     from vehicle_sim.fleet import Fleet
 
@@ -82,6 +85,8 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
     while now - EPOCH < limit:
         now += dt
         fleet.step(now)
+        if stranger is not None:
+            stranger(now, fleet)
         for s in list(kill):
             if now - EPOCH >= kill[s]:
                 fleet.vehicles[s].kill()

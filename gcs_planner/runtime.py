@@ -18,7 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from gcs_planner.headless import make_agents
-from gcs_planner.protocol.vehicle import FINAL, VehicleLink
+from gcs_planner.protocol.vehicle import FINAL, State, VehicleLink
 from gcs_planner.record import MissionRecord
 from gcs_planner.reports import threat_from_report
 from gcs_planner.search import CompletedScan, Outputs, Search, Slot
@@ -71,6 +71,9 @@ class Runtime:
         self.links: dict[int, _Link] = {}
         self._out: list[tuple[int, bytes]] = []
         self._unknown: set[int] = set()
+        # other ground stations heard (system id -> link name): who may have taken a vehicle
+        self.other_gcs: dict[int, str] = {}
+        self._takeovers_told: set[int] = set()
         self.vehicles: dict[int, VehicleLink] = {}
         self.vehicle_link: dict[int, int] = {}
         self._parts: dict[int, dict[int, _Parts]] = {}
@@ -151,6 +154,12 @@ class Runtime:
         src = msg.get_srcSystem()
         v = self.vehicles.get(src)
         mtype = msg.get_type()
+        if mtype == "HEARTBEAT" and msg.type == ML.MAV_TYPE_GCS and src not in self.other_gcs:
+            # our own heartbeats never come back to us: any GCS heard is another station
+            self.other_gcs[src] = self.links[link_id].name
+            if src == GCS_SYSID:
+                self.log(f"link {self.links[link_id].name}: another ground station with our "
+                         f"system id {GCS_SYSID} is on this link")
         if v is None:
             if src != GCS_SYSID and src not in self._unknown:
                 self._unknown.add(src)
@@ -267,6 +276,13 @@ class Runtime:
                     ML.MAV_TYPE_GCS, ML.MAV_AUTOPILOT_INVALID, 0, 0, ML.MAV_STATE_ACTIVE, 3))
         for v in self.vehicles.values():
             v.tick(now)
+            if v.taken_over and v.sysid not in self._takeovers_told:
+                self._takeovers_told.add(v.sysid)
+                others = ", ".join(f"system {s} on {name}" for s, name in
+                                   sorted(self.other_gcs.items()))
+                self.log(f"UAV {v.sysid}: taken over ({v.taken_over}); "
+                         + (f"other ground stations heard: {others}" if others else
+                            "no other ground station heard: its pilot or a failsafe"))
         if self.interrupted is None:
             self.search.tick(now)
         for sysid, v in self.vehicles.items():
@@ -286,6 +302,21 @@ class Runtime:
     @property
     def finished(self) -> bool:
         return all(v.state in FINAL for v in self.vehicles.values())
+
+    def outcomes(self) -> dict[int, str]:
+        """Each vehicle's end: 'completed' (its search done, landed and disarmed, or
+        LOITER as asked), else its state ('lost', 'failed', 'taken-over', or where it
+        stood when the run stopped)."""
+        out = {}
+        for sysid, v in self.vehicles.items():
+            done = self.search.slots[sysid].done and v.state is State.DONE
+            out[sysid] = "completed" if done else v.state.value
+        return out
+
+    @property
+    def completed(self) -> bool:
+        """Every vehicle completed its search: the only outcome that exits 0."""
+        return all(o == "completed" for o in self.outcomes().values())
 
     # ------------------------------------------------------------------ status
     def status(self) -> str:

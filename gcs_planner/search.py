@@ -168,7 +168,7 @@ class Search:
                 self._fly_home(s, now)
             if not (s.active and not s.done):
                 continue
-            if s.link.state in (State.LOST, State.FAILED):
+            if s.link.state in (State.LOST, State.FAILED, State.TAKEN_OVER):
                 self.drop(s.sysid, s.link.state.value)
                 continue
             if s.link.state is not State.SEARCHING:

@@ -19,7 +19,15 @@ take. ArduCopter's documented behaviour drives the conditions:
   CLIMBING     done at 95 % of the search altitude
   SEARCHING    the runtime drives targets; done when the runtime ends this vehicle's search
   RETURNING    NAV_RETURN_TO_LAUNCH (or NAV_LAND); done once landed and disarmed
-  DONE / LOST / FAILED  final
+  DONE / LOST / FAILED / TAKEN_OVER  final
+
+Take-overs. From ARMING on, the planner alone asks for modes; so a vehicle that leaves
+GUIDED (or, returning, the end action's mode) without being asked, or disarms, or starts
+landing while searching, was taken over: by its pilot, a failsafe or another ground
+station. It goes to TAKEN_OVER at once and is never commanded again (the runtime reports
+who else was heard); the others carry on. A POSITION_TARGET_LOCAL_NED echo matching none of
+the recent targets this planner sent is reported as another station's target
+(`foreign_targets`).
 
 Commands are acknowledged with COMMAND_ACK. No ack within `command_timeout_s`: the same
 command is sent again with the confirmation counter raised. A refusal (DENIED, FAILED,
@@ -73,9 +81,12 @@ class State(enum.Enum):
     DONE = "done"
     LOST = "lost"
     FAILED = "failed"
+    TAKEN_OVER = "taken-over"
 
 
-FINAL = {State.DONE, State.LOST, State.FAILED}
+FINAL = {State.DONE, State.LOST, State.FAILED, State.TAKEN_OVER}
+# the states in which only this planner changes the vehicle's mode or arming
+_OURS = {State.ARMING, State.TAKEOFF, State.CLIMBING, State.SEARCHING, State.RETURNING}
 
 
 @dataclass(frozen=True)
@@ -180,8 +191,13 @@ class VehicleLink:
     pending: _Pending | None = None
     accepted: bool = False
     search_over: bool = False
+    taken_over: str | None = None  # what showed another hand on the vehicle
+    foreign_targets: int = 0  # position targets echoed that this planner did not send
+    _sent_targets: list[tuple[float, float, float]] = field(default_factory=list)
+    _last_foreign: tuple[float, float, float] | None = None
     _origin_asked_at: float | None = None
     _streams_asked: bool = False
+    _end_taken: bool = False  # the end action's mode was shown once
 
     # ------------------------------------------------------------ derived facts
     @property
@@ -240,6 +256,7 @@ class VehicleLink:
 
     def fly_to(self, north: float, east: float, down: float) -> None:
         """SET_POSITION_TARGET_LOCAL_NED, position only, in this vehicle's own frame."""
+        self._sent_targets = (self._sent_targets + [(north, east, down)])[-4:]
         self.send(ML.MAVLink_set_position_target_local_ned_message(
             0, self.sysid, self.compid, ML.MAV_FRAME_LOCAL_NED, POSITION_ONLY,
             north, east, down, 0, 0, 0, 0, 0, 0, 0, 0))
@@ -369,6 +386,32 @@ class VehicleLink:
         self.custom_mode = msg.custom_mode
         self.armed = bool(msg.base_mode & ML.MAV_MODE_FLAG_SAFETY_ARMED)
         self.system_status = msg.system_status
+        self._check_takeover()
+
+    def _check_takeover(self) -> None:
+        """Out of the search at once if someone else changed the mode, disarmed or landed it."""
+        if self.state not in _OURS:
+            return
+        why = None
+        if self.state is State.RETURNING:
+            ours = {"LAND": (LAND,), "LOITER": (LOITER,)}.get(self.end_action, (RTL, LAND))
+            if self._end_taken and self.custom_mode not in ours:
+                why = f"left {COPTER_MODES[ours[0]]} for {self.mode_name}"
+            elif self.custom_mode in ours:
+                self._end_taken = True
+        elif self.custom_mode != GUIDED:
+            why = f"left GUIDED for {self.mode_name}"
+        elif self.state is not State.ARMING and not self.armed:
+            why = "disarmed"
+        elif self.state is State.SEARCHING and self.landed_state == ML.MAV_LANDED_STATE_LANDING:
+            why = "landing"
+        if why is None:
+            return
+        text = f" (vehicle said: {self.last_text!r})" if self.last_text else ""
+        self.log(f"UAV {self.sysid}: TAKEN OVER in {self.state.value}: {why}, not asked by "
+                 f"this planner{text}; out of the search, no longer commanded")
+        self.taken_over = why
+        self._enter(State.TAKEN_OVER)
 
     def _on_ack(self, msg) -> None:
         p = self.pending
@@ -416,6 +459,7 @@ class VehicleLink:
 
     def _on_ext_state(self, msg) -> None:
         self.landed_state = msg.landed_state
+        self._check_takeover()
 
     def _on_text(self, msg) -> None:
         text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
@@ -423,7 +467,17 @@ class VehicleLink:
         self.log(f"UAV {self.sysid} says: {self.last_text}")
 
     def _on_target(self, msg) -> None:
-        self.target_echo = (msg.x, msg.y, msg.z)
+        self.target_echo = echo = (msg.x, msg.y, msg.z)
+        if self.state is not State.SEARCHING or not self._sent_targets:
+            return
+        if any(math.dist(echo, t) < 1.0 for t in self._sent_targets):
+            return
+        if self._last_foreign is None or math.dist(echo, self._last_foreign) >= 1.0:
+            self.foreign_targets += 1
+            self.log(f"UAV {self.sysid}: flying to a position target this planner did not "
+                     f"send: N {echo[0]:.1f} E {echo[1]:.1f} D {echo[2]:.1f} (another "
+                     "ground station?)")
+        self._last_foreign = echo
 
     def distance_to_local(self, north: float, east: float) -> float:
         if self.local is None:
