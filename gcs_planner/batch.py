@@ -22,12 +22,18 @@ from swarm_common.grid import Cell
 __all__ = ["BatchResult", "neighbours_in_range", "share_and_decide"]
 
 
-def neighbours_in_range(cells: dict[int, Cell], sysid: int,
-                        comm_range_cells: float) -> list[int]:
-    """System ids of the other UAVs whose cell is within communication range, sorted."""
+def neighbours_in_range(cells: dict[int, Cell], sysid: int, comm_range_cells: float,
+                        silent: frozenset[int] = frozenset()) -> list[int]:
+    """System ids of the other UAVs whose cell is within communication range, sorted.
+
+    A UAV in `silent` (a communication blackout) has no neighbours and is no one's.
+    """
+    if sysid in silent:
+        return []
     ci, cj = cells[sysid]
     return [s for s, (i, j) in sorted(cells.items())
-            if s != sysid and math.hypot(i - ci, j - cj) <= comm_range_cells + 1e-9]
+            if s != sysid and s not in silent
+            and math.hypot(i - ci, j - cj) <= comm_range_cells + 1e-9]
 
 
 @dataclass
@@ -40,14 +46,16 @@ class BatchResult:
 def share_and_decide(*, agents: dict[int, Agent], steps: dict[int, int],
                      cells: dict[int, Cell], claims: dict[int, Cell | None],
                      scans: dict[int, Observation], last_step: int, comm_range_cells: float,
-                     share: bool) -> BatchResult:
+                     share: bool, silent: frozenset[int] = frozenset()) -> BatchResult:
     """Run one batch.
 
     agents/steps/cells/claims cover every UAV still in the search (cells already moved to
     the members' scanned cells); `scans` holds the members' scans; a member at `last_step`
-    takes its scan in but decides nothing.
+    takes its scan in but decides nothing. UAVs in `silent` (a blackout) share nothing and
+    hear nothing: neither scans nor positions and claims.
     """
-    in_range = {s: neighbours_in_range(cells, s, comm_range_cells) for s in sorted(agents)}
+    in_range = {s: neighbours_in_range(cells, s, comm_range_cells, silent)
+                for s in sorted(agents)}
     confirmations: list[tuple[int, int, Cell, float]] = []
     for s in sorted(agents):
         a = agents[s]

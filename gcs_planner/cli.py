@@ -201,7 +201,8 @@ def cmd_replay(args) -> int:
               "(fingerprints differ)", file=sys.stderr)
     record = record_of(timeline, mission)
     truth = mission.truth if mission is not None else None
-    summary = summarize(record, truth, tracks=tracks_xy(timeline, mission))
+    summary = summarize(record, truth, tracks=tracks_xy(timeline, mission),
+                        events=mission.events if mission is not None else ())
     print(format_summary(summary))
     span = (timeline.last_t or 0) - (timeline.first_t or 0)
     print(f"log: {timeline.messages} packets over {span:.1f} s of log time, "

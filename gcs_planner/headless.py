@@ -20,11 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from gcs_planner.acoapf.agent import Agent, AgentConfig, Observation
-from gcs_planner.baselines import Lawnmower, RandomWalk
+from gcs_planner.baselines import LaneLawnmower, Lawnmower, RandomWalk, ReplanLawnmower
 from gcs_planner.batch import share_and_decide
 from gcs_planner.record import MissionRecord, ScanRecord
 from gcs_planner.reports import observation, threat_from_report
 from gcs_planner.summary import summarize
+from swarm_common.events import lost_at, silent_at
 from swarm_common.grid import GridFrame
 from swarm_common.mission import METHODS, Mission, MissionError
 from vehicle_sim.world import World, f32, sensor_rng, threat_report
@@ -43,6 +44,9 @@ def make_agents(mission: Mission, seed: int, method: str | None = None) -> list[
     config = AgentConfig.from_mission(mission)
     uavs = sorted(mission.uavs, key=lambda u: u.sysid)
     agents: list[Agent] = []
+    # strips ordered west to east by launch column
+    west_east = sorted(uavs, key=lambda v: (v.cell[0], v.sysid))
+    launches = {v.sysid: (west_east.index(v), v.cell) for v in uavs}
     for u in uavs:
         rng = agent_rng(seed, u.sysid)
         if method == "acoapf":
@@ -52,6 +56,13 @@ def make_agents(mission: Mission, seed: int, method: str | None = None) -> list[
             order = sorted(uavs, key=lambda v: (v.cell[0], v.sysid)).index(u)
             agents.append(Lawnmower(config, u.sysid, u.cell, u.heading, rng, strip=order,
                                     strips=len(uavs)))
+        elif method == "lawnmower-lanes":
+            agents.append(LaneLawnmower(config, u.sysid, u.cell, u.heading, rng,
+                                        strip=launches[u.sysid][0], strips=len(uavs)))
+        elif method == "lawnmower-replan":
+            agents.append(ReplanLawnmower(config, u.sysid, u.cell, u.heading, rng,
+                                          strip=launches[u.sysid][0], strips=len(uavs),
+                                          launches=launches))
         elif method == "random":
             agents.append(RandomWalk(config, u.sysid, u.cell, u.heading, rng))
         else:
@@ -86,22 +97,26 @@ def simulate(mission: Mission, seed: int, *, case: int | None = None, steps: int
     if method is not None:
         mission = dataclasses.replace(mission, method=method)
     grid = GridFrame(mission.grid, mission.origin)
-    world = World(grid, mission.sensor, mission.truth)
+    world = World(grid, mission.sensor, mission.truth, mission.events)
     agents = make_agents(mission, seed)
     sensors = {a.sysid: sensor_rng(seed, a.sysid) for a in agents}
     record = MissionRecord.for_mission(mission, seed)
     radius = f32(mission.sensor.radius)
     known = [threat_from_report(grid, k, *threat_report(grid, t))
-             for k, t in enumerate(mission.truth.threats)]
+             for k, t in enumerate(world.threats)]
     comm = mission.acoapf.comm_range / mission.grid.cell_size
     share = mission.acoapf.share == "observations"
     alive = {a.sysid: a for a in agents}
     spent, agent_steps = 0.0, 0
 
     for step in range(mission.steps + 1):
+        for s in sorted(lost_at(mission.events, step) & set(alive)):
+            record.vehicles[s].lost_step = step  # lost on its way here: it falls silent
+            del alive[s]
+        world.reached(step)
         obs: dict[int, Observation] = {}
         for s, a in alive.items():
-            scan = world.scan(a.cell, sensors[s])
+            scan = world.scan(a.cell, sensors[s], step)
             obs[s] = observation(s, a.cell, radius, scan.detections,
                                  tuple(known[k] for k in scan.threats))
             record.vehicles[s].path.append(a.cell)
@@ -110,7 +125,8 @@ def simulate(mission: Mission, seed: int, *, case: int | None = None, steps: int
         result = share_and_decide(
             agents=alive, steps=dict.fromkeys(alive, step), cells={s: a.cell for s, a in
                                                                    alive.items()},
-            claims={}, scans=obs, last_step=mission.steps, comm_range_cells=comm, share=share)
+            claims={}, scans=obs, last_step=mission.steps, comm_range_cells=comm, share=share,
+            silent=silent_at(mission.events, step))
         if clock:
             spent += clock() - t0
         agent_steps += len(alive)
@@ -123,8 +139,9 @@ def simulate(mission: Mission, seed: int, *, case: int | None = None, steps: int
         if mission.truth.lethal:
             for s, d in result.decisions.items():
                 x, y = grid.center_xy(d.cell)
-                if world.threat_at(x, y) is not None:
+                if world.threat_at(x, y, step + 1) is not None:
                     record.vehicles[s].lost_step = step + 1
                     del alive[s]
-    return HeadlessResult(record=record, summary=summarize(record, mission.truth),
+    return HeadlessResult(record=record,
+                          summary=summarize(record, mission.truth, events=mission.events),
                           agents=agents, agent_seconds=spent, agent_steps=agent_steps)

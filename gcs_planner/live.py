@@ -106,6 +106,7 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
             signal.signal(s, h)
         if writer is not None:
             writer.close()
-    summary = summarize(runtime.record, truth, tracks=runtime.tracks_xy())
+    summary = summarize(runtime.record, truth, tracks=runtime.tracks_xy(),
+                        events=mission.events)
     return LiveResult(runtime=runtime, summary=summary, interrupted=interrupted_at is not None,
                       wall_seconds=time.time() - wall0, sim_seconds=now() - wall0)

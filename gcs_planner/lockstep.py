@@ -116,7 +116,8 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
             break
     else:
         log(f"lockstep: stopped at the {limit:.0f} s limit of simulated time")
-    summary = summarize(runtime.record, mission.truth, tracks=runtime.tracks_xy())
+    summary = summarize(runtime.record, mission.truth, tracks=runtime.tracks_xy(),
+                        events=mission.events)
     return LockstepResult(runtime=runtime, fleet=fleet, summary=summary,
                           sim_seconds=now - EPOCH, log=lines)
 

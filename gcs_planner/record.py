@@ -23,6 +23,7 @@ class VehicleRecord:
     path: list[Cell] = field(default_factory=list)
     rules: list[int] = field(default_factory=list)  # rule of the decision made at step k
     lost_step: int | None = None  # first step it did not reach (lost, destroyed)
+    heading: float | None = None  # launch heading, degrees (the first move's turn is from it)
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,7 @@ class MissionRecord:
     seed: int
     case: int
     method: str = "acoapf"
+    theta_max: float = 45.0  # the mission's turn limit per step, degrees
     vehicles: dict[int, VehicleRecord] = field(default_factory=dict)
     scans: list[ScanRecord] = field(default_factory=list)
     confirmations: list[tuple[int, int, Cell]] = field(default_factory=list)  # step, sysid, cell
@@ -56,9 +58,10 @@ class MissionRecord:
         rec = cls(name=mission.name, cols=mission.grid.cols, rows=mission.grid.rows,
                   cell_size=mission.grid.cell_size, d_min=mission.acoapf.d_min,
                   steps=mission.steps if steps is None else steps, seed=seed,
-                  case=mission.case if case is None else case, method=mission.method)
+                  case=mission.case if case is None else case, method=mission.method,
+                  theta_max=mission.acoapf.theta_max)
         for u in mission.uavs:
-            rec.vehicles[u.sysid] = VehicleRecord(sysid=u.sysid)
+            rec.vehicles[u.sysid] = VehicleRecord(sysid=u.sysid, heading=u.heading)
         return rec
 
     def paths(self) -> dict[int, list[Cell]]:

@@ -34,6 +34,7 @@ from gcs_planner.reports import observation, threat_from_report
 from gcs_planner.runtime import GCS_SYSID
 from swarm_common import SwarmError
 from swarm_common.dialect import mavlink
+from swarm_common.events import silent_at
 from swarm_common.geo import LatLon
 from swarm_common.grid import Cell, GridFrame, VehicleFrame
 from swarm_common.mission import METHOD_IDS, Grid, Mission, Origin
@@ -260,10 +261,14 @@ def record_of(tl: Timeline, mission: Mission | None = None) -> MissionRecord:
     rec = MissionRecord(name=h.name, cols=h.cols, rows=h.rows, cell_size=h.cell_size,
                         d_min=h.d_min, steps=h.steps, seed=h.seed, case=h.case,
                         method=h.method)
+    headings = {}
+    if mission is not None:
+        rec.theta_max = mission.acoapf.theta_max
+        headings = {u.sysid: u.heading for u in mission.uavs}
     sysids = sorted({u.sysid for u in mission.uavs} if mission is not None else
                     tl.vehicles | {m.uav_sysid for _, m in tl.journal})
     for s in sysids:
-        rec.vehicles[s] = VehicleRecord(sysid=s)
+        rec.vehicles[s] = VehicleRecord(sysid=s, heading=headings.get(s))
     if tl.journal:
         for _, m in tl.journal:
             v = rec.vehicles.setdefault(m.uav_sysid, VehicleRecord(sysid=m.uav_sysid))
@@ -377,7 +382,8 @@ def redecide(tl: Timeline, mission: Mission, *, seed: int | None = None) -> Rede
         result = share_and_decide(
             agents={s: agents[s] for s in sorted(active)}, steps={s: steps[s] for s in active},
             cells={s: cells[s] for s in active}, claims={s: claims[s] for s in active},
-            scans=scans, last_step=h.steps, comm_range_cells=comm, share=share)
+            scans=scans, last_step=h.steps, comm_range_cells=comm, share=share,
+            silent=silent_at(mission.events, members[0][1].step))
         for t, m in members:
             d = result.decisions.get(m.uav_sysid)
             if d is None:

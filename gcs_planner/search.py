@@ -34,6 +34,7 @@ from gcs_planner.homing import safe_route
 from gcs_planner.protocol.vehicle import State, VehicleLink
 from gcs_planner.record import MissionRecord, ScanRecord
 from gcs_planner.reports import observation
+from swarm_common.events import silent_at
 from swarm_common.grid import Cell, GridFrame, VehicleFrame, footprint_offsets
 from swarm_common.mission import Mission
 
@@ -291,7 +292,8 @@ class Search:
             claims={k: s.claim for k, s in active.items()},
             scans=obs, last_step=self.record.steps,
             comm_range_cells=self.mission.acoapf.comm_range / self.mission.grid.cell_size,
-            share=self.mission.acoapf.share == "observations")
+            share=self.mission.acoapf.share == "observations",
+            silent=silent_at(self.mission.events, members[0].step))
         for step, sysid, cell, p in result.confirmations:
             self.record.confirmations.append((step, sysid, cell))
             self.out.confirmed(sysid, step, cell, p)

@@ -11,6 +11,17 @@
 - min_separation_m / collisions: closest approach of any two UAVs flying their steps as
   straight lines at the same time, and how many times a pair came closer than d_min (the
   G_c constraint of Eq. 4).
+- targets_confirmed: the same count as targets_found (the name says what it counts);
+  targets_sighted: true targets that lay inside the footprint of at least one scan (taken
+  once the target existed), i.e. that some UAV could have confirmed; target_confirm_steps:
+  per target, in truth order (pop-up targets after the truth's own), the step at which some
+  agent first confirmed its cell, or None. Need the truth.
+- turns_beyond_limit: moves that turned more than the mission's theta_max from the UAV's
+  previous move (or its launch heading), which the agents do only when nothing else is
+  admissible; holds: decisions that kept the UAV on its cell.
+- paths: every UAV's cell at each step ({sysid: [[i, j], ...]}, index = step) and
+  lost_steps ({sysid: step or None}), so a run can be scored without this code.
+Pop-up targets and threats (`events`, the mission's) count from the step they appear.
 Truth-based figures are None when no truth is given. Nothing here reads a clock, so the
 same record gives the same summary, to the bit.
 """
@@ -19,12 +30,13 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from collections.abc import Sequence
 
 import numpy as np
 
 from gcs_planner.record import MissionRecord
 from swarm_common.grid import footprint_offsets
-from swarm_common.mission import Truth
+from swarm_common.mission import Event, Target, Threat, Truth
 
 __all__ = ["SUMMARY_KEYS", "coverage_curve", "format_summary", "summarize"]
 
@@ -32,6 +44,8 @@ SUMMARY_KEYS = (
     "mission", "coverage", "coverage_curve", "targets_total", "targets_found",
     "false_targets", "threat_incursions", "collisions", "min_separation_m", "steps",
     "vehicles", "vehicles_lost", "seed", "case", "method", "decisions", "confirmed_cells",
+    "targets_confirmed", "targets_sighted", "target_confirm_steps", "turns_beyond_limit",
+    "holds", "paths", "lost_steps",
 )
 
 _RULE_NAMES = {0: "heuristic", 1: "deterministic", 2: "escape", 3: "hold"}
@@ -101,8 +115,9 @@ def _separation(record: MissionRecord, pos: np.ndarray) -> tuple[float | None, i
     return (None if best == math.inf else best), collisions
 
 
-def _incursions(pos: np.ndarray, truth: Truth) -> int:
-    """Entries into threat discs along the straight segments between steps."""
+def _incursions(pos: np.ndarray, truth: Truth, since: Sequence[int] = ()) -> int:
+    """Entries into threat discs along the straight segments between steps; threat k counts
+    from step since[k] on (a pop-up threat; 0 when not given)."""
     if pos.shape[0] > 1:
         p, q = pos[:-1], pos[1:]
         q = np.where(np.isnan(q), p, q)
@@ -111,7 +126,7 @@ def _incursions(pos: np.ndarray, truth: Truth) -> int:
     seg = q - p
     ss = np.einsum("knd,knd->kn", seg, seg)
     count = 0
-    for t in truth.threats:
+    for k, t in enumerate(truth.threats):
         c = np.array([t.x, t.y])
         with np.errstate(invalid="ignore"):
             u = np.einsum("knd,knd->kn", c - p, seg) / np.where(ss > 0, ss, 1.0)
@@ -119,17 +134,79 @@ def _incursions(pos: np.ndarray, truth: Truth) -> int:
         closest = p + u[..., None] * seg
         d = np.hypot(closest[..., 0] - c[0], closest[..., 1] - c[1])
         inside = np.nan_to_num(d, nan=np.inf) < t.radius
+        if k < len(since) and since[k] > 0:
+            inside[: since[k]] = False  # segment k runs from step k to k + 1
         entered = inside & ~np.vstack([np.zeros((1, inside.shape[1]), bool), inside[:-1]])
         count += int(np.count_nonzero(entered))
     return count
 
 
+def _with_popups(truth: Truth, events: Sequence[Event]) -> tuple[Truth, list[int], list[int]]:
+    """The truth with the pop-up targets and threats appended, and from which step each
+    target and each threat exists."""
+    targets = [(t, 0) for t in truth.targets] + [
+        (Target(x=e.x, y=e.y), e.step) for e in events if e.kind == "target"]
+    threats = [(t, 0) for t in truth.threats] + [
+        (Threat(x=e.x, y=e.y, radius=e.radius), e.step) for e in events if e.kind == "threat"]
+    full = Truth(targets=tuple(t for t, _ in targets), threats=tuple(t for t, _ in threats),
+                 lethal=truth.lethal)
+    return full, [k for _, k in targets], [k for _, k in threats]
+
+
+def _sighted(record: MissionRecord, cells: list[tuple[int, int]], since: list[int]) -> int:
+    """How many of the target cells lay inside some scan's footprint, taken once they existed."""
+    if not cells or not record.scans:
+        return 0
+    tc = np.array(cells, dtype=np.int64)
+    seen = np.zeros(len(cells), dtype=bool)
+    by_radius: dict[float, list] = {}
+    for s in record.scans:
+        by_radius.setdefault(s.radius, []).append(s)
+    start = np.array(since, dtype=np.int64)
+    for radius, scans in by_radius.items():
+        oi, oj = footprint_offsets(radius, record.cell_size)
+        n = int(max(np.abs(oi).max(), np.abs(oj).max()))
+        mask = np.zeros((2 * n + 1, 2 * n + 1), dtype=bool)
+        mask[oi + n, oj + n] = True
+        sc = np.array([s.cell for s in scans], dtype=np.int64)
+        st = np.array([s.step for s in scans], dtype=np.int64)
+        d = tc[None, :, :] - sc[:, None, :]  # [scans, targets, 2]
+        near = (np.abs(d[..., 0]) <= n) & (np.abs(d[..., 1]) <= n)
+        inside = np.zeros(near.shape, dtype=bool)
+        inside[near] = mask[d[..., 0][near] + n, d[..., 1][near] + n]
+        inside &= st[:, None] >= start[None, :]
+        seen |= inside.any(axis=0)
+    return int(np.count_nonzero(seen))
+
+
+def _turns_and_holds(record: MissionRecord) -> tuple[int, int]:
+    """Moves turning more than theta_max from the previous move; decisions to stay put."""
+    turns = holds = 0
+    limit = record.theta_max + 1e-6
+    for v in record.vehicles.values():
+        heading = None if v.heading is None else math.radians(v.heading)
+        moves = len(v.rules)  # decisions made; path[k + 1] is where decision k led
+        for k in range(min(moves, len(v.path) - 1)):
+            (a, b), (c, d) = v.path[k], v.path[k + 1]
+            if (a, b) == (c, d):
+                holds += 1
+                continue
+            h = math.atan2(c - a, d - b)  # clockwise from north, as headings are
+            if heading is not None:
+                turn = abs((math.degrees(h - heading) + 180.0) % 360.0 - 180.0)
+                if turn > limit:
+                    turns += 1
+            heading = h
+    return turns, holds
+
+
 def summarize(record: MissionRecord, truth: Truth | None = None,
-              tracks: dict | None = None) -> dict:
+              tracks: dict | None = None, events: Sequence[Event] = ()) -> dict:
     """The summary of one mission (see the module docstring for each figure).
 
     `tracks` (live run and replay: each vehicle's reported positions) adds a `flight` block
-    of figures about what was flown rather than decided (`gcs_planner.flight`).
+    of figures about what was flown rather than decided (`gcs_planner.flight`). `events`
+    (the mission's) adds its pop-up targets and threats to the truth, from their step on.
     """
     curve = coverage_curve(record)
     _, pos = _positions(record)
@@ -157,15 +234,33 @@ def summarize(record: MissionRecord, truth: Truth | None = None,
         "decisions": {name: decisions.get(name, 0) for name in _RULE_NAMES.values()},
         "confirmed_cells": [list(c) for c in confirmed],
     }
+    turns, holds = _turns_and_holds(record)
+    out.update({
+        "targets_confirmed": None,
+        "targets_sighted": None,
+        "target_confirm_steps": None,
+        "turns_beyond_limit": turns,
+        "holds": holds,
+        "paths": {str(s): [list(c) for c in v.path] for s, v in sorted(record.vehicles.items())},
+        "lost_steps": {str(s): v.lost_step for s, v in sorted(record.vehicles.items())},
+    })
     if truth is not None:
+        truth, target_since, threat_since = _with_popups(truth, events)
         cs = record.cell_size
-        target_cells = Counter((math.floor(t.x / cs), math.floor(t.y / cs))
-                               for t in truth.targets)
+        cells = [(math.floor(t.x / cs), math.floor(t.y / cs)) for t in truth.targets]
+        target_cells = Counter(cells)
         conf = set(confirmed)
         out["targets_total"] = len(truth.targets)
         out["targets_found"] = sum(n for c, n in target_cells.items() if c in conf)
         out["false_targets"] = sum(1 for c in conf if c not in target_cells)
-        out["threat_incursions"] = _incursions(pos, truth)
+        out["threat_incursions"] = _incursions(pos, truth, threat_since)
+        first: dict[tuple[int, int], int] = {}
+        for step, _, c in record.confirmations:
+            c = tuple(c)
+            first[c] = min(step, first.get(c, step))
+        out["targets_confirmed"] = out["targets_found"]
+        out["targets_sighted"] = _sighted(record, cells, target_since)
+        out["target_confirm_steps"] = [first.get(c) for c in cells]
     if tracks is not None:
         from gcs_planner.flight import flight_figures
 
@@ -194,7 +289,9 @@ def format_summary(summary: dict) -> str:
     ]
     if summary.get("targets_total") is not None:
         lines.append(f"  targets found   {summary['targets_found']} of {summary['targets_total']}"
-                     f"   false targets {summary['false_targets']}")
+                     f"   false targets {summary['false_targets']}"
+                     + (f"   sighted {summary['targets_sighted']}"
+                        if summary.get("targets_sighted") is not None else ""))
         lines.append(f"  incursions      {summary['threat_incursions']}")
     else:
         lines.append(f"  confirmed cells {len(summary['confirmed_cells'])} (no truth to score)")
@@ -203,6 +300,9 @@ def format_summary(summary: dict) -> str:
                  + ("n/a" if sep is None else f"{sep:.0f} m"))
     d = summary["decisions"]
     lines.append("  decisions       " + ", ".join(f"{k} {v}" for k, v in d.items()))
+    if "turns_beyond_limit" in summary:
+        lines.append(f"  turns > limit   {summary['turns_beyond_limit']}   holds "
+                     f"{summary['holds']}")
     if summary.get("vehicles_lost"):
         lines.append(f"  vehicles lost   {summary['vehicles_lost']}")
     f = summary.get("flight")

@@ -40,8 +40,10 @@ from swarm_common.limits import (
 __all__ = [
     "METHODS",
     "METHOD_IDS",
+    "EVENT_KINDS",
     "MISSIONS_DIR",
     "Acoapf",
+    "Event",
     "Flight",
     "Grid",
     "Mission",
@@ -71,7 +73,10 @@ class MissionError(SwarmError, ValueError):
 
 # Search methods a mission may name, with the number SEARCH_MISSION.method logs for each
 # (append only: a log's number must keep its meaning).
-METHOD_IDS = {"acoapf": 0, "lawnmower": 1, "random": 2}
+METHOD_IDS = {
+    "acoapf": 0, "lawnmower": 1, "random": 2,
+    "lawnmower-lanes": 3, "lawnmower-replan": 4,
+}
 METHODS = tuple(METHOD_IDS)
 
 # --------------------------------------------------------------------------- checks
@@ -304,6 +309,40 @@ class Truth:
     lethal: bool = _f(False, "entering a threat destroys the vehicle (it falls silent)")
 
 
+EVENT_KINDS = ("lost", "target", "threat", "blackout")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Event:
+    """A scenario event at a decision step (the `events:` list of a mission file).
+
+    - `lost`: the UAVs in `uavs` drop out on their way to step `step`'s cell (they never reach
+      it): the vehicle falls silent, its agent decides nothing more.
+    - `target` / `threat`: a pop-up target at (x, y), or a threat disc of `radius` there,
+      part of the ground truth from step `step` on (scans from that step see it).
+    - `blackout`: the UAVs in `uavs` can neither send to nor hear from any other UAV's agent
+      for the steps `step` .. `until` - 1.
+    """
+
+    step: int = _req("decision step at which the event happens", _ge(0))
+    kind: str = _req("what happens: " + ", ".join(EVENT_KINDS), _one_of(*EVENT_KINDS))
+    uavs: tuple[int, ...] = _f((), "system ids concerned (lost, blackout)")
+    x: float | None = _f(None, "metres east of the origin (target, threat)")
+    y: float | None = _f(None, "metres north of the origin (target, threat)")
+    radius: float | None = _f(None, "metres (threat)", _gt(0))
+    until: int | None = _f(None, "blackout: the first step with communication back", _ge(1))
+
+    @property
+    def truth(self) -> bool:
+        """A pop-up target or threat: ground truth, which the planner never sees."""
+        return self.kind in ("target", "threat")
+
+
+# which of an event's optional fields each kind needs (the others must be left out)
+_EVENT_FIELDS = {"lost": ("uavs",), "target": ("x", "y"), "threat": ("x", "y", "radius"),
+                 "blackout": ("uavs", "until")}
+
+
 @dataclass(frozen=True, kw_only=True)
 class Mission:
     name: str = _f("", "a label for logs and figures; default the file's stem")
@@ -318,13 +357,18 @@ class Mission:
     steps: int = _f(200, "decision steps of the search (paper: 200)", _ge(1))
     case: int = _f(2, "1: no eta and no N_T rule; 2: full ACOAPF (Section 3)", _one_of(1, 2))
     method: str = _f("acoapf", "search method every UAV's agent runs: 'acoapf' (the paper's "
-                     "rules, Case 1 or 2 by `case`) or a baseline ('lawnmower', 'random')",
+                     "rules, Case 1 or 2 by `case`) or a baseline ('lawnmower', 'random', "
+                     "'lawnmower-lanes', 'lawnmower-replan')",
                      _one_of(*METHODS))
     truth: Truth | None = _f(None, "ground truth; absent in a planner-only mission")
+    events: tuple[Event, ...] = _f((), "scenario events: UAVs lost, pop-up targets and "
+                                   "threats, communication blackouts (see `Event`)")
 
     # ------------------------------------------------------------------ helpers
     def without_truth(self) -> Mission:
-        return dataclasses.replace(self, truth=None)
+        """The mission as the planner knows it: no truth, no pop-up targets or threats."""
+        return dataclasses.replace(self, truth=None,
+                                   events=tuple(e for e in self.events if not e.truth))
 
     @property
     def trigger_radius(self) -> float:
@@ -353,6 +397,9 @@ class Mission:
         text_data = {k: data[k] for k in keep}
         if self.method != "acoapf":  # logs of the paper's rules keep their fingerprint
             text_data["method"] = self.method
+        blackouts = [e for e in data.get("events", ()) if e["kind"] == "blackout"]
+        if blackouts:  # what the agents share depends on them; missions without keep theirs
+            text_data["events"] = blackouts
         text = yaml.safe_dump(text_data, sort_keys=True)
         return int.from_bytes(hashlib.sha256(text.encode()).digest()[:4], "little")
 
@@ -505,6 +552,43 @@ def _check_mission(m: Mission) -> None:
                                     f"{v:g} is outside the area [0, {limit:g})")
 
 
+def _check_events(m: Mission) -> None:
+    g = m.grid
+    limits = {"x": g.cols * g.cell_size, "y": g.rows * g.cell_size}
+    sysids = {u.sysid for u in m.uavs}
+    lost: dict[int, int] = {}
+    for k, e in enumerate(m.events):
+        path = f"events[{k}]"
+        need = _EVENT_FIELDS[e.kind]
+        for name in ("uavs", "x", "y", "radius", "until"):
+            value = getattr(e, name)
+            given = value != () if name == "uavs" else value is not None
+            if name in need and not given:
+                raise _Fail(f"{path}.{name}", f"missing (a {e.kind} event needs "
+                            f"{', '.join(need)})")
+            if name not in need and given:
+                raise _Fail(f"{path}.{name}", f"not used by a {e.kind} event (it takes "
+                            f"{', '.join(need)})")
+        if e.step > m.steps:
+            raise _Fail(f"{path}.step", f"must be <= steps ({m.steps}), got {e.step}")
+        if e.kind == "lost" and e.step < 1:
+            raise _Fail(f"{path}.step", "must be >= 1 (step 0 is the launch scan), got 0")
+        for n, s in enumerate(e.uavs):
+            if s not in sysids:
+                raise _Fail(f"{path}.uavs[{n}]", f"no UAV has system id {s}")
+            if e.kind == "lost":
+                if s in lost:
+                    raise _Fail(f"{path}.uavs[{n}]", f"UAV {s} is already lost by "
+                                f"events[{lost[s]}]")
+                lost[s] = k
+        if e.until is not None and e.until <= e.step:
+            raise _Fail(f"{path}.until", f"must be > step ({e.step}), got {e.until}")
+        for axis in ("x", "y"):
+            v = getattr(e, axis)
+            if v is not None and not 0 <= v < limits[axis]:
+                raise _Fail(f"{path}.{axis}", f"{v:g} is outside the area [0, {limits[axis]:g})")
+
+
 def mission_from_dict(data: Any, source: str = "<mission>") -> Mission:
     """Build and validate a Mission from plain data; errors are prefixed with `source`."""
     try:
@@ -532,6 +616,7 @@ def mission_from_dict(data: Any, source: str = "<mission>") -> Mission:
         if not mission.name:
             mission = dataclasses.replace(mission, name=Path(source).stem)
         _check_mission(mission)
+        _check_events(mission)
         check_budget(mission, source)
         return mission
     except _Fail as exc:
@@ -615,6 +700,11 @@ def mission_to_dict(mission: Mission) -> dict:
     data = _plain(mission)
     if data["truth"] is None:
         del data["truth"]
+    if data["events"]:  # only the fields each event uses
+        data["events"] = [{k: v for k, v in e.items() if v is not None and v != []}
+                          for e in data["events"]]
+    else:
+        del data["events"]
     return data
 
 
@@ -634,6 +724,7 @@ _LENGTHS = {
     Planner: ("arrive_radius",),
     Target: ("x", "y"),
     Threat: ("x", "y", "radius"),
+    Event: ("x", "y", "radius"),
 }
 
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from swarm_common.dialect import mavlink, new_codec
+from swarm_common.events import lost_step
 from swarm_common.geo import LatLon, latlon_to_ne
 from swarm_common.grid import VehicleFrame
 from swarm_common.mission import Mission, Uav
@@ -101,6 +102,9 @@ class SimVehicle(MavlinkHandlers):
         self._inside: tuple[int, ...] = ()
         self._last_pose: tuple[float, float, float, bool] | None = None
         self._handlers, self._commands = self._tables()
+        # a `lost` event of the mission: silent for good on the first position target after
+        # its scan of the step before (it never reaches that step's cell)
+        self._lost_at = lost_step(mission.events, self.sysid)
 
     # ------------------------------------------------------------------ public API
     @property
@@ -173,9 +177,14 @@ class SimVehicle(MavlinkHandlers):
             self.bad_packets += 1
             return
         for msg in msgs:
-            handler = self._handlers.get(msg.get_type())
+            mtype = msg.get_type()
+            handler = self._handlers.get(mtype)
             if handler is not None:
                 handler(msg)
+            if (self._lost_at is not None and self.sensor.seq >= self._lost_at
+                    and mtype.startswith("SET_POSITION_TARGET")
+                    and msg.target_system == self.sysid):
+                self.kill()  # the mission's `lost` event
             if not self._alive:
                 return
 

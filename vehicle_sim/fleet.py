@@ -28,7 +28,7 @@ class Fleet:
         self.mission = mission
         self.seed = seed
         self.grid = GridFrame(mission.grid, mission.origin)
-        self.world = World(self.grid, mission.sensor, mission.truth)
+        self.world = World(self.grid, mission.sensor, mission.truth, mission.events)
         self.vehicles: dict[int, SimVehicle] = {
             u.sysid: SimVehicle(mission, u, self.world, seed=seed, boot_time=start_time)
             for u in sorted(mission.uavs, key=lambda u: u.sysid)

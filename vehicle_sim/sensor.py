@@ -11,8 +11,10 @@ calls `World.scan` once per UAV per step, so it must be exact):
   false for that cell at the previous tick): once per pass over a cell centre;
 - MAV_CMD_DO_DIGICAM_CONTROL with param5 = 1 takes a scan of the current cell at once if
   the condition holds now (it leaves the edge state alone);
-- every scan draws from `World.scan(cell, rng)` with the vehicle's one
-  `sensor_rng(seed, sysid)` stream, in scan order.
+- every scan draws from `World.scan(cell, rng, seq)` with the vehicle's one
+  `sensor_rng(seed, sysid)` stream, in scan order; the vehicle counts its scans as its
+  steps (scan k is step k when no scan is asked for twice), which is when the mission's
+  pop-up targets and threats appear to it.
 
 Each scan is reported as one SEARCH_THREAT per threat in view (threat_id = index in
 `truth.threats`, position and radius from `threat_report`), then SEARCH_SCAN: scan_seq
@@ -94,7 +96,9 @@ class SearchSensor:
 
     def take(self, cell: Cell, t: float) -> Scan:
         """Draw one scan of `cell` from the world with this vehicle's stream."""
-        scan = Scan(seq=self.seq, time=t, cell=cell, result=self.world.scan(cell, self.rng))
+        self.world.reached(self.seq)
+        scan = Scan(seq=self.seq, time=t, cell=cell,
+                    result=self.world.scan(cell, self.rng, self.seq))
         self.seq += 1
         return scan
 
