@@ -6,9 +6,19 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: demo test lint bench headless clean setup
+CHROMIUM := /usr/bin/chromium
 
-setup: $(STAMP)
+.PHONY: demo test lint bench headless clean setup chromium
+
+setup: $(STAMP) chromium
+
+# The live view's browser test drives Debian's chromium (Playwright's Python package
+# launches it; it never downloads a browser of its own). Installed only when missing.
+chromium:
+	@test -x $(CHROMIUM) || { echo "installing Debian's chromium for the browser test"; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium \
+		>/dev/null; } || { echo "make: could not install chromium (needs root and apt):" \
+		"apt-get install chromium" >&2; exit 1; }
 
 $(STAMP): pyproject.toml swarm_common/dialect/acoapf.xml
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "Python 3.11+ is needed (found %s); set PYTHON=..." % sys.version.split()[0])'
@@ -25,7 +35,7 @@ demo: $(STAMP)
 	$(VENV)/bin/gcs-planner demo missions/paper.yaml --scale 0.1 --speedup 40 --seed 1 \
 		--out demo-out
 
-test: $(STAMP)
+test: $(STAMP) chromium
 	$(PY) -m pytest -q
 
 lint: $(STAMP)

@@ -24,7 +24,8 @@ EXAMPLES = """\
 examples:
   gcs-planner simulate missions/paper.yaml --case 2 --seed 1 --json out.json --plot out.png
   gcs-planner bench missions/paper.yaml --seeds 20 --json bench.json
-  gcs-planner demo missions/paper.yaml --scale 0.1 --speedup 40 --out demo-out
+  gcs-planner demo missions/paper.yaml --scale 0.1 --speedup 40 --out demo-out --view 8080
+      # then open http://127.0.0.1:8080/ to watch
   vehicle-sim missions/small.yaml &   # vehicle k sends to udp 127.0.0.1:14550+k
   gcs-planner run missions/small.yaml --connect udpin:127.0.0.1:14550 \\
       --connect udpin:127.0.0.1:14551 --connect udpin:127.0.0.1:14552 --tlog small.tlog
@@ -109,6 +110,39 @@ def _status_printer():
     return show
 
 
+def _spread(args, mission) -> dict | None:
+    """The headless spread the view draws behind the run's coverage curve (--spread)."""
+    if not getattr(args, "spread", None):
+        return None
+    from gcs_planner.view.state import spread_of_bench
+
+    try:
+        data = json.loads(Path(args.spread).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise MissionError(f"{args.spread}: cannot read: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        raise MissionError(f"{args.spread}: not JSON: {exc}") from None
+    try:
+        return spread_of_bench(data, mission, args.spread)
+    except ValueError as exc:
+        raise MissionError(str(exc)) from None
+
+
+def _live_view(args, mission):
+    """(server, feed for run_live) for --view, or (None, None)."""
+    if not getattr(args, "view", None):
+        return None, None
+    from gcs_planner.view.server import LiveView, ViewServer, parse_address
+    from gcs_planner.view.state import LiveState
+
+    spread = _spread(args, mission)
+    host, port = parse_address(args.view)
+    server = ViewServer(host, port)
+    url = server.start()
+    print(f"view: {url}", file=sys.stderr, flush=True)
+    return server, LiveView(server, LiveState(mission, truth=mission.truth, spread=spread))
+
+
 def _finish_live(args, mission, result, extra_files=None) -> int:
     from gcs_planner.summary import format_summary
 
@@ -155,13 +189,17 @@ def cmd_run(args) -> int:
             link.close()
         raise
     print(f"listening/connecting on {', '.join(urls)}", file=sys.stderr)
+    server = None
     try:
+        server, view = _live_view(args, mission)
         result = run_live(mission, links, seed=args.seed, tlog=args.tlog, truth=mission.truth,
                           speedup=args.speedup, interrupt_action=args.on_interrupt,
-                          status=_status_printer())
+                          status=_status_printer(), view=view)
     finally:
         for link in links:
             link.close()
+        if server is not None:
+            server.close()
     return _finish_live(args, mission, result)
 
 
@@ -180,8 +218,13 @@ def cmd_demo(args) -> int:
     print(f"demo: {mission.name}, {len(mission.uavs)} UAVs, {mission.steps} steps, "
           f"cells of {mission.grid.cell_size:g} m, vehicles at {args.speedup:g}x real time; "
           f"output in {out}/", flush=True)
-    result, files = run_demo(mission, out_dir=out, seed=args.seed, speedup=args.speedup,
-                             status=_status_printer())
+    server, view = _live_view(args, mission)
+    try:
+        result, files = run_demo(mission, out_dir=out, seed=args.seed, speedup=args.speedup,
+                                 status=_status_printer(), view=view)
+    finally:
+        if server is not None:
+            server.close()
     args.json = args.json or str(out / "summary.json")
     args.plot = str(out / "paths.png")
     return _finish_live(args, mission, result, files)
@@ -234,6 +277,8 @@ def cmd_replay(args) -> int:
         from gcs_planner.replay_out import play
 
         play(args.log, args.out, args.speed)
+    if args.view:
+        _serve_replay(args, timeline, mission)
     return code
 
 
@@ -248,6 +293,34 @@ def cmd_missions(args) -> int:
     return 0
 
 
+def _serve_replay(args, timeline, mission) -> None:
+    """Serve the log's view until Ctrl-C (or SIGTERM)."""
+    import signal
+    import time
+
+    from gcs_planner.view.server import ViewServer, parse_address
+    from gcs_planner.view.state import ReplayState
+
+    spread = _spread(args, mission) if mission is not None else None
+    host, port = parse_address(args.view)
+    server = ViewServer(host, port, replay=ReplayState(timeline, mission, spread=spread))
+    url = server.start()
+    print(f"view: {url} (Ctrl-C to stop)", file=sys.stderr, flush=True)
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, stop)
+    try:
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, old)
+        server.close(timeout=1.0)
+
+
 def _mission_args(p: argparse.ArgumentParser, *, seed_help: str = "run seed") -> None:
     """The arguments every flying command shares: the mission, its seed, case and length."""
     p.add_argument("--seed", type=int, default=1, help=seed_help)
@@ -257,6 +330,17 @@ def _mission_args(p: argparse.ArgumentParser, *, seed_help: str = "run seed") ->
     p.add_argument("--method", choices=METHODS,
                    help="search method (default: the mission's `method`)")
     p.add_argument("--steps", type=int, help="decision steps (default: the mission's)")
+
+
+def _view_args(p: argparse.ArgumentParser, replay: bool = False) -> None:
+    p.add_argument("--view", metavar="[HOST:]PORT",
+                   help="serve a live view of the search in the browser at http://HOST:PORT/ "
+                        "(host 127.0.0.1 unless given; port 0 picks a free one)"
+                        + ("; the log with play, pause, speed and a time slider, served "
+                           "until Ctrl-C" if replay else ""))
+    p.add_argument("--spread", metavar="BENCH.json",
+                   help="with --view: draw this headless spread (from `gcs-planner bench "
+                        "--json`) behind the coverage curve")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -307,6 +391,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "simulator); 1 for real vehicles")
     p.add_argument("--on-interrupt", choices=("RTL", "LOITER"),
                    help="safe mode on Ctrl-C (default: the mission's planner.interrupt_action)")
+    _view_args(p)
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser(
@@ -323,6 +408,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="demo-out", help="folder for the log, summary and figures")
     _mission_args(p, seed_help="seed of the sensor noise and the agents' tie-breaking")
     p.add_argument("--json", help="also write the summary here")
+    _view_args(p)
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser(
@@ -341,6 +427,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="re-decide every logged step with fresh agents; exit 1 on divergence")
     p.add_argument("--out", metavar="URL", help="re-emit the vehicles' traffic to this link")
     p.add_argument("--speed", type=float, default=1.0, help="times the recorded pace")
+    _view_args(p, replay=True)
     p.set_defaults(func=cmd_replay)
     p = sub.add_parser("missions", help="list the missions shipped with the package (any "
                                         "command takes one by name, e.g. `demo small`)")

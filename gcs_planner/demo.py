@@ -22,7 +22,8 @@ __all__ = ["run_demo"]
 
 
 def run_demo(mission: Mission, *, out_dir: str | Path, seed: int, speedup: float,
-             status=None, log=None, max_seconds: float | None = None) -> tuple[LiveResult, dict]:
+             status=None, log=None, max_seconds: float | None = None,
+             view=None) -> tuple[LiveResult, dict]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     mission_path = out / "mission.yaml"
@@ -38,7 +39,7 @@ def run_demo(mission: Mission, *, out_dir: str | Path, seed: int, speedup: float
     try:
         result = run_live(mission, links, seed=seed, tlog=str(out / "mission.tlog"),
                           truth=mission.truth, speedup=speedup, status=status, log=log,
-                          max_seconds=max_seconds)
+                          max_seconds=max_seconds, view=view)
     finally:
         if sim.poll() is None:
             sim.send_signal(signal.SIGINT)

@@ -6,6 +6,10 @@ with the simulated vehicles. On a real vehicle it is 1. The heartbeat and comman
 timeouts are then kept to at least 1 s and 0.5 s of wall time, so that a busy machine's
 scheduling hiccup (two processes on two cores) is not taken for a lost vehicle.
 
+`view` (the browser view's feed, `gcs_planner.view`) is called with the runtime once per
+loop turn and once more at the end with the summary; it must return at once (it copies what
+it shows and never waits for a page).
+
 Ctrl-C or SIGTERM: every flying vehicle is put into the safe mode asked for (RTL or LOITER),
 the planner waits a few seconds for them to take it, then closes the log and exits 130.
 """
@@ -42,7 +46,8 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
              tlog: str | None = None, truth: Truth | None = None, speedup: float = 1.0,
              interrupt_action: str | None = None, max_seconds: float | None = None,
              status: Callable[[str], None] | None = None,
-             log: Callable[[str], None] | None = None) -> LiveResult:
+             log: Callable[[str], None] | None = None,
+             view: Callable[[Runtime, dict | None], None] | None = None) -> LiveResult:
     """Fly the mission on `links` until every vehicle is done (or interrupted)."""
     wall0 = time.time()
 
@@ -97,6 +102,8 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
             if status is not None and time.time() - last_status >= 1.0:
                 last_status = time.time()
                 status(runtime.status())
+            if view is not None:
+                view(runtime, None)
             if fds:
                 select.select(fds, [], [], 0.005)
             else:
@@ -108,5 +115,7 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
             writer.close()
     summary = summarize(runtime.record, truth, tracks=runtime.tracks_xy(),
                         events=mission.events)
+    if view is not None:
+        view(runtime, summary)
     return LiveResult(runtime=runtime, summary=summary, interrupted=interrupted_at is not None,
                       wall_seconds=time.time() - wall0, sim_seconds=now() - wall0)

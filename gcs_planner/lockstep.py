@@ -10,7 +10,8 @@ directions (seeded), `kill` silences vehicles at given times, `shared` puts ever
 on one link (like a mesh radio), `garbage` injects junk bytes on the links, `intercept`
 (link index, packet) -> False drops chosen packets from the ground station, `stranger`
 (now, fleet) is called every tick to act as someone else on the vehicles' links (another
-ground station, a forger).
+ground station, a forger). `view` is fed as `gcs_planner.live.run_live` feeds it: the
+runtime once per tick, then the summary.
 """
 
 from __future__ import annotations
@@ -49,7 +50,8 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
                  on_traffic: Callable[[float, bytes], None] | None = None,
                  intercept: Callable[[int, bytes], bool] | None = None,
                  echo_log: bool = False,
-                 stranger: Callable[[float, object], None] | None = None) -> LockstepResult:
+                 stranger: Callable[[float, object], None] | None = None,
+                 view: Callable[[Runtime, dict | None], None] | None = None) -> LockstepResult:
     """Fly `mission` (with its truth, for the simulator) against the planner in lockstep."""
     from vehicle_sim.fleet import Fleet
 
@@ -112,12 +114,16 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
             else:
                 for data in end.recv():
                     fleet.vehicles[s].receive(data, now)
+        if view is not None:
+            view(runtime, None)
         if runtime.finished:
             break
     else:
         log(f"lockstep: stopped at the {limit:.0f} s limit of simulated time")
     summary = summarize(runtime.record, mission.truth, tracks=runtime.tracks_xy(),
                         events=mission.events)
+    if view is not None:
+        view(runtime, summary)
     return LockstepResult(runtime=runtime, fleet=fleet, summary=summary,
                           sim_seconds=now - EPOCH, log=lines)
 

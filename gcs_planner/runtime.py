@@ -47,12 +47,30 @@ class _Link:
     last_heartbeat: float | None = None
     announced: bool = False
     garbage: int = 0
+    # counters for the live view: packets in and out, packets missing by MAVLink sequence
+    rx: int = 0
+    tx: int = 0
+    lost: int = 0
+    last_seq: dict[tuple[int, int], int] = field(default_factory=dict)
 
 
 @dataclass
 class _Parts:
     msgs: dict[int, object] = field(default_factory=dict)
     threats: dict[int, object] = field(default_factory=dict)
+
+
+def _count(link: _Link, msg) -> None:
+    """One packet in; a gap in its sender's sequence counts the packets missing (as MAVProxy)."""
+    link.rx += 1
+    key = (msg.get_srcSystem(), msg.get_srcComponent())
+    seq = msg.get_seq()
+    last = link.last_seq.get(key)
+    if last is not None:
+        gap = (seq - last - 1) % 256
+        if gap < 128:  # a larger "gap" is a duplicate or a reordering, not a loss
+            link.lost += gap
+    link.last_seq[key] = seq
 
 
 class Runtime:
@@ -103,6 +121,7 @@ class Runtime:
         link = self.links[link_id]
         data = msg.pack(link.codec)
         link.codec.seq = (link.codec.seq + 1) % 256
+        link.tx += 1
         self._out.append((link_id, data))
         if self.on_traffic is not None:
             self.on_traffic(self.now, data)
@@ -138,6 +157,7 @@ class Runtime:
                 self._garbage(link, f"{len(msg.get_msgbuf())} bytes of bad data "
                                     f"({getattr(msg, 'reason', '')})")
                 continue
+            _count(link, msg)
             if self.on_traffic is not None:
                 self.on_traffic(now, bytes(msg.get_msgbuf()))
             try:
