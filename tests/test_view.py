@@ -295,7 +295,9 @@ def test_view_in_a_real_browser(tmp_path):
             page.click("#play")
             t0 = page.evaluate("window.gcsView.frame.t")
             page.wait_for_function(f"window.gcsView.frame.t > {t0} + 5", timeout=5000)
-            page.click("#play")  # pause
+            page.evaluate("window.gcsView.ws.send('{not json'); "
+                          "window.gcsView.ws.send(JSON.stringify({cmd: 'seek', value: 'x'}))")
+            page.click("#play")  # pause (the garbage before it changed nothing)
             page.wait_for_function("!window.gcsView.frame.cursor.playing", timeout=5000)
             page.screenshot(path=str(tmp_path / "view-replay.png"))
             assert not errors, errors
@@ -310,3 +312,20 @@ def test_view_in_a_real_browser(tmp_path):
         if os.environ.get("VIEW_SHOTS"):
             for png in tmp_path.glob("*.png"):
                 shutil.copy(png, os.environ["VIEW_SHOTS"])
+
+
+def test_bad_or_busy_view_address_exits_2(lockstep_run, capsys):
+    import socket
+
+    from gcs_planner.cli import main
+    from gcs_planner.view.server import ViewServer
+
+    _, _, _, path = lockstep_run
+    assert main(["replay", str(path), "--view", "localhost:http"]) == 2
+    assert "--view 'localhost:http': the port must be a number" in capsys.readouterr().err
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        with pytest.raises(ViewError, match=f"127.0.0.1:{port}: cannot serve there"):
+            ViewServer("127.0.0.1", port).start()
