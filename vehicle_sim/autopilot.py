@@ -84,6 +84,7 @@ class SimVehicle(MavlinkHandlers):
         self.vehicle.place(*latlon_to_ne(self.origin, self.launch))
         self.telemetry = Telemetry(self.codec, self.vehicle, self.origin, self.ground_alt,
                                    self.sysid)
+        self.telemetry.epoch = boot_time
         self.streams = Streams(0.0)
         self.sensor = SearchSensor(mission, world, sensor_rng(seed, self.sysid))
         self.incursions: list[Incursion] = []
@@ -309,8 +310,13 @@ class SimVehicle(MavlinkHandlers):
 
     # ------------------------------------------------------------------ sending
     def _send(self, msg: Any) -> None:
+        """Queue one packet. `msg.pack` leaves the codec's sequence number alone, so it is
+        advanced here, packet by packet, as `MAVLink.send` would: a vehicle speaks on one
+        link, so this is that link's sequence and a GCS (MAVProxy `link`, mavloss) sees no
+        loss on a clean link."""
         if msg is not None and self._alive:
             self._out.append(msg.pack(self.codec))
+            self.codec.seq = (self.codec.seq + 1) % 256
 
     def _text(self, severity: int, text: str) -> None:
         self._send(self.codec.statustext_encode(severity, text.encode()[:50]))

@@ -23,7 +23,7 @@ from swarm_common.grid import VehicleFrame
 from vehicle_sim.params import ParamStore
 from vehicle_sim.sensor import Scan, SearchSensor
 from vehicle_sim.targets import Intent, from_global_int, from_local_ned
-from vehicle_sim.telemetry import STREAMS, Streams, Telemetry
+from vehicle_sim.telemetry import STREAM_ALL, STREAMS, Streams, Telemetry
 from vehicle_sim.vehicle import Mode, Vehicle
 
 __all__ = ["COMPID", "Command", "MavlinkHandlers"]
@@ -342,7 +342,7 @@ class MavlinkHandlers:
         else:
             return
         if msg.req_stream_id == 0:
-            msgids = [k for ids in STREAMS.values() for k in ids]
+            msgids = list(STREAM_ALL)
         else:
             msgids = list(STREAMS.get(msg.req_stream_id, ()))
         for msgid in msgids:

@@ -22,7 +22,7 @@ from typing import Any
 from swarm_common.geo import LatLon, ne_to_latlon
 from vehicle_sim.vehicle import POSITION_CONTROLLED, Mode, Vehicle
 
-__all__ = ["DEFAULT_RATES_HZ", "STREAMS", "Streams", "Telemetry", "ids"]
+__all__ = ["DEFAULT_RATES_HZ", "STREAMS", "STREAM_ALL", "Streams", "Telemetry", "ids"]
 
 _m: Any = None
 
@@ -38,7 +38,8 @@ def ids() -> Any:
 
 
 # message ids (plain numbers so this module can be imported without the dialect)
-HEARTBEAT, SYS_STATUS, GPS_GLOBAL_ORIGIN, ATTITUDE = 0, 1, 49, 30
+HEARTBEAT, SYS_STATUS, SYSTEM_TIME, GPS_RAW_INT = 0, 1, 2, 24
+GPS_GLOBAL_ORIGIN, ATTITUDE = 49, 30
 LOCAL_POSITION_NED, GLOBAL_POSITION_INT, VFR_HUD = 32, 33, 74
 POSITION_TARGET_LOCAL_NED, AUTOPILOT_VERSION, EKF_STATUS_REPORT = 85, 148, 193
 HOME_POSITION, EXTENDED_SYS_STATE = 242, 245
@@ -50,12 +51,15 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     HEARTBEAT: 1.0,
     SYS_STATUS: 1.0,
     EXTENDED_SYS_STATE: 1.0,
+    GPS_RAW_INT: 2.0,
     GLOBAL_POSITION_INT: 2.0,
     LOCAL_POSITION_NED: 2.0,
-    ATTITUDE: 1.0,
-    VFR_HUD: 1.0,
+    ATTITUDE: 4.0,
+    VFR_HUD: 2.0,
+    SYSTEM_TIME: 1.0,
     EKF_STATUS_REPORT: 1.0,
     POSITION_TARGET_LOCAL_NED: 1.0,
+    HOME_POSITION: 0.2,
 }
 
 # REQUEST_DATA_STREAM stream ids (MAV_DATA_STREAM) -> the messages of ours in that stream,
@@ -63,14 +67,20 @@ DEFAULT_RATES_HZ: dict[int, float] = {
 # with the extended status)
 STREAMS: dict[int, tuple[int, ...]] = {
     1: (),                                                   # RAW_SENSORS
-    2: (SYS_STATUS, EXTENDED_SYS_STATE, POSITION_TARGET_LOCAL_NED),  # EXTENDED_STATUS
+    2: (SYS_STATUS, GPS_RAW_INT, EXTENDED_SYS_STATE, POSITION_TARGET_LOCAL_NED),  # EXT_STAT
     3: (),                                                   # RC_CHANNELS
     4: (),                                                   # RAW_CONTROLLER
     6: (GLOBAL_POSITION_INT, LOCAL_POSITION_NED),            # POSITION
     10: (ATTITUDE,),                                         # EXTRA1
     11: (VFR_HUD,),                                          # EXTRA2
-    12: (EKF_STATUS_REPORT,),                                # EXTRA3
+    12: (SYSTEM_TIME, EKF_STATUS_REPORT),                    # EXTRA3
 }
+
+
+# REQUEST_DATA_STREAM's MAV_DATA_STREAM_ALL: every stream, and HOME_POSITION, which rides in
+# none but is sent periodically by default here (so "stop all" silences all but HEARTBEAT)
+STREAM_ALL: tuple[int, ...] = tuple(k for ids in STREAMS.values() for k in ids) + (
+    HOME_POSITION,)
 
 
 class Streams:
@@ -119,9 +129,12 @@ class Telemetry:
         self.origin = origin
         self.ground_alt = ground_alt
         self.sysid = sysid
+        self.epoch = 0.0  # sim time of boot: GPS and SYSTEM_TIME clocks are sim time
         self.builders: dict[int, Callable[[float], Any]] = {
             HEARTBEAT: self.heartbeat,
             SYS_STATUS: self.sys_status,
+            SYSTEM_TIME: self.system_time,
+            GPS_RAW_INT: self.gps_raw_int,
             GPS_GLOBAL_ORIGIN: self.gps_global_origin,
             ATTITUDE: self.attitude,
             LOCAL_POSITION_NED: self.local_position_ned,
@@ -185,6 +198,31 @@ class Telemetry:
         current = 1500 if v.flying else 50  # cA
         return self.codec.sys_status_encode(present, present, health, 150, 12600, current, 100,
                                             0, 0, 0, 0, 0, 0)
+
+    def _unix_us(self, t: float) -> int:
+        return int(round((self.epoch + t - self.vehicle.boot_time) * 1e6))
+
+    def system_time(self, t: float) -> Any:
+        return self.codec.system_time_encode(self._unix_us(t), self._ms(t))
+
+    def gps_raw_int(self, t: float) -> Any:
+        """The GPS as ArduPilot reports it (`GCS_MAVLINK::send_gps_raw`): a 3-D fix with ten
+        satellites once the EKF has a position (no fix and a zero location before), ground
+        speed and course over ground from the vehicle's velocity. No noise, like SITL's GPS."""
+        m, v = ids(), self.vehicle
+        b = v.body
+        if not v.position_ok(t):
+            return self.codec.gps_raw_int_encode(self._unix_us(t), m.GPS_FIX_TYPE_NO_FIX, 0, 0,
+                                                 0, 65535, 65535, 0, 65535, 0)
+        ll = self.latlon(b.n, b.e)
+        gs = b.ground_speed
+        cog = int(round(math.degrees(math.atan2(b.ve, b.vn)) * 100.0)) % 36000 if gs > 0.1 \
+            else 0
+        alt_mm = int(round((self.ground_alt + b.alt) * 1000.0))
+        return self.codec.gps_raw_int_encode(
+            self._unix_us(t), m.GPS_FIX_TYPE_3D_FIX, int(round(ll.lat * 1e7)),
+            int(round(ll.lon * 1e7)), alt_mm, 121, 200, min(65534, int(round(gs * 100.0))),
+            cog, 10, alt_mm, 300, 500, 100, 0, 0)
 
     def gps_global_origin(self, t: float) -> Any:
         if not self.vehicle.position_ok(t):
