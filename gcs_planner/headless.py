@@ -25,6 +25,7 @@ from gcs_planner.batch import share_and_decide
 from gcs_planner.record import MissionRecord, ScanRecord
 from gcs_planner.reports import observation, threat_from_report
 from gcs_planner.summary import summarize
+from gcs_planner.sweep import SweepAgent
 from swarm_common.events import lost_at, silent_at
 from swarm_common.grid import GridFrame
 from swarm_common.mission import METHODS, Mission, MissionError
@@ -63,6 +64,10 @@ def make_agents(mission: Mission, seed: int, method: str | None = None) -> list[
             agents.append(ReplanLawnmower(config, u.sysid, u.cell, u.heading, rng,
                                           strip=launches[u.sysid][0], strips=len(uavs),
                                           launches=launches))
+        elif method == "sweep":
+            agents.append(SweepAgent(config, u.sysid, u.cell, u.heading, rng,
+                                     launches={v.sysid: v.cell for v in uavs},
+                                     params=mission.sweep))
         elif method == "random":
             agents.append(RandomWalk(config, u.sysid, u.cell, u.heading, rng))
         else:

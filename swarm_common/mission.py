@@ -53,6 +53,7 @@ __all__ = [
     "Origin",
     "Planner",
     "Sensor",
+    "Sweep",
     "Target",
     "Threat",
     "Truth",
@@ -75,7 +76,7 @@ class MissionError(SwarmError, ValueError):
 # (append only: a log's number must keep its meaning).
 METHOD_IDS = {
     "acoapf": 0, "lawnmower": 1, "random": 2,
-    "lawnmower-lanes": 3, "lawnmower-replan": 4,
+    "lawnmower-lanes": 3, "lawnmower-replan": 4, "sweep": 5,
 }
 METHODS = tuple(METHOD_IDS)
 
@@ -262,6 +263,36 @@ class Acoapf:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Sweep:
+    """Parameters of the "sweep" search method (`gcs_planner/sweep.py`): ACOAPF's online
+    ant with look-ahead, a divided area and confirm-or-dismiss revisits."""
+
+    horizon: int = _f(5, "moves looked ahead per decision (every turn-limited path of this "
+                      "length is scored; shortened for turn limits above 45 degrees)",
+                      _between(1, 8))
+    discount: float = _f(0.9, "weight of each further move's looks against the previous "
+                         "move's", _between(0, 1, open_lo=True))
+    target_weight: float = _f(3.0, "value of a look at a cell sure to hold an unconfirmed "
+                              "target, in new cells (a new cell is worth 1)", _ge(0))
+    target_density: float = _f(0.01, "prior probability of a target per cell under which "
+                               "evidence is weighed for revisits (the map itself keeps its "
+                               "prior): one false alarm is worth little, net +2 detections "
+                               "more than new ground", _between(0, 1, open_lo=True,
+                                                                open_hi=True))
+    outside_weight: float = _f(0.1, "value of looks outside the UAV's own strip, against "
+                               "inside", _between(0, 1))
+    lane_margin: int = _f(0, "cells between the strip's edges and the two lanes its "
+                          "zig-zag bounces between (0: on the edges; measured best on the "
+                          "paper's map against 1 and 2)", _ge(0))
+    guided_passes: int = _f(1, "zig-zag passes along the strip before the UAV goes where "
+                            "the value of looks is (gaps, suspicious cells)", _ge(0))
+    lane_reach: int = _f(1, "a waypoint counts as reached this many cells from its lane",
+                         _ge(0))
+    goal_gain: float = _f(2.0, "below this value within the horizon the UAV heads for the "
+                          "nearest valuable cell instead", _gt(0))
+
+
+@dataclass(frozen=True, kw_only=True)
 class Planner:
     """Ground-station behaviour (timeouts and tolerances of the live run)."""
 
@@ -353,12 +384,14 @@ class Mission:
     flight: Flight = _f(None, "search altitude")
     vehicle: VehicleModel = _f(None, "the simulated airframe")
     acoapf: Acoapf = _f(None, "algorithm parameters")
+    sweep: Sweep = _f(None, "parameters of the 'sweep' method")
     planner: Planner = _f(None, "ground-station timeouts")
     steps: int = _f(200, "decision steps of the search (paper: 200)", _ge(1))
     case: int = _f(2, "1: no eta and no N_T rule; 2: full ACOAPF (Section 3)", _one_of(1, 2))
-    method: str = _f("acoapf", "search method every UAV's agent runs: 'acoapf' (the paper's "
-                     "rules, Case 1 or 2 by `case`) or a baseline ('lawnmower', 'random', "
-                     "'lawnmower-lanes', 'lawnmower-replan')",
+    method: str = _f("sweep", "search method every UAV's agent runs: 'sweep' (ours, "
+                     "gcs_planner/sweep.py), 'acoapf' (the paper's rules, Case 1 or 2 by "
+                     "`case`) or a baseline ('lawnmower', 'random', 'lawnmower-lanes', "
+                     "'lawnmower-replan')",
                      _one_of(*METHODS))
     truth: Truth | None = _f(None, "ground truth; absent in a planner-only mission")
     events: tuple[Event, ...] = _f((), "scenario events: UAVs lost, pop-up targets and "
@@ -400,6 +433,8 @@ class Mission:
         blackouts = [e for e in data.get("events", ()) if e["kind"] == "blackout"]
         if blackouts:  # what the agents share depends on them; missions without keep theirs
             text_data["events"] = blackouts
+        if self.method == "sweep":
+            text_data["sweep"] = data["sweep"]
         text = yaml.safe_dump(text_data, sort_keys=True)
         return int.from_bytes(hashlib.sha256(text.encode()).digest()[:4], "little")
 
@@ -409,6 +444,7 @@ _DEFAULT_SECTIONS = {
     "flight": Flight,
     "vehicle": VehicleModel,
     "acoapf": Acoapf,
+    "sweep": Sweep,
     "planner": Planner,
 }
 

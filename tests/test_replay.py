@@ -70,16 +70,17 @@ def test_redecide_agrees_and_finds_a_changed_parameter(flown, tmp_path, small_mi
     p = cli("replay", str(d / "mission.tlog"), "--mission", str(d / "mission.yaml"),
             "--redecide")
     assert p.returncode == 0 and f"all {ok.decisions} decisions agree" in p.stdout
+    assert small_mission.method == "sweep"  # the default method flew the log
     changed = mission_to_dict(small_mission)
-    changed["acoapf"]["n_t"] = 3
+    changed["sweep"]["lane_margin"] = 1  # moves the zig-zag's lanes
     path = tmp_path / "changed.yaml"
     path.write_text(yaml.safe_dump(changed))
     p = cli("replay", str(d / "mission.tlog"), "--mission", str(path), "--redecide")
     assert p.returncode == 1
-    assert "first divergence: UAV 2 at step 10" in p.stdout
-    div = redecide(tl, dataclasses.replace(small_mission, acoapf=dataclasses.replace(
-        small_mission.acoapf, n_t=3))).divergence
-    assert (div.sysid, div.step) == (2, 10) and div.expected != div.logged
+    div = redecide(tl, dataclasses.replace(small_mission, sweep=dataclasses.replace(
+        small_mission.sweep, lane_margin=1))).divergence
+    assert div is not None and div.expected != div.logged
+    assert f"first divergence: UAV {div.sysid} at step {div.step}" in p.stdout
 
 
 @pytest.mark.parametrize("seed", range(6))

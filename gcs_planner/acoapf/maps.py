@@ -67,6 +67,10 @@ class TargetMap:
             self.confirmed[i[idx], j[idx]] = True
         return idx
 
+    def evidence(self, i, j, step: int) -> np.ndarray:
+        """Log-odds gathered on the given cells at `step`, beyond the prior's (0 = none)."""
+        return self._decayed(i, j, step, observing=False) - self.l0
+
     def probability(self, i, j, step: int) -> np.ndarray:
         """p of the given cells at `step` (after that step's observations)."""
         return 1.0 / (1.0 + np.exp(-self._decayed(i, j, step, observing=False)))

@@ -22,6 +22,7 @@ sensor:
 
 steps: 200              # decision steps (paper: 200 iterations)
 case: 2                 # 1: without eta and N_T; 2: full ACOAPF (paper's two cases)
+method: sweep           # our search (gcs_planner/sweep.py); `--case 1|2` flies the paper's rules
 
 uavs:                   # 10 UAVs (paper). Start points are not given: a launch line along
                         # the southern edge, one per 10 km, heading north, on unsearched ground
@@ -83,6 +84,17 @@ acoapf:
   d_min: 500.0          # minimum separation of any two UAV paths, half a cell (Eq. 4)
   comm_range: 20000.0   # neighbours within 20 km share what they know (a mesh radio)
   share: observations   # positions, claims, scans and threats; 'positions' = Eq. 11 only
+
+sweep:                  # the 'sweep' method (ours); the paper has none of these
+  horizon: 5            # moves looked ahead when choosing where to look next
+  discount: 0.9         # each further move's looks weigh this much of the previous one's
+  target_weight: 3.0    # a look at a cell sure to hold an unconfirmed target = 3 new cells
+  target_density: 0.01  # prior under which evidence is weighed for revisits (the map's is 0.5)
+  outside_weight: 0.1   # looks outside the UAV's own strip count a tenth
+  goal_gain: 2.0        # less value than this in reach: head for the nearest valuable cell
+  lane_margin: 0        # the first pass zig-zags between the strip's edges
+  guided_passes: 1      # one zig-zag pass along the strip, then wherever looks are worth most
+  lane_reach: 1         # a zig-zag waypoint counts as reached one cell from its lane
 
 planner:
   heartbeat_timeout_s: 5.0   # a vehicle silent this long is lost

@@ -1,0 +1,97 @@
+"""The "sweep" method: its strips, re-division, zig-zag, revisits and whole runs."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from gcs_planner.acoapf.agent import AgentConfig, Observation
+from gcs_planner.headless import agent_rng, make_agents, simulate
+from gcs_planner.sweep import SweepAgent, split_strips
+from swarm_common.mission import Sweep
+
+
+def test_split_strips_gives_a_lost_strip_to_both_neighbours_by_unsearched_cells():
+    strips = {1: (0, 10), 2: (10, 20), 3: (20, 30)}
+    unsearched = np.zeros(30)
+    unsearched[10:20] = [0, 0, 0, 0, 0, 0, 10, 10, 10, 10]  # only its north end is left
+    out = split_strips(strips, [1, 2, 3], 2, unsearched)
+    assert 2 not in out
+    assert out[1][0] == 0 and out[3][1] == 30 and out[1][1] == out[3][0]
+    assert 16 <= out[1][1] <= 18  # half of the unsearched lines each side
+    # an end strip goes whole to its only neighbour
+    assert split_strips(strips, [1, 2, 3], 3, unsearched) == {1: (0, 10), 2: (10, 30)}
+    assert split_strips(strips, [1, 2, 3], 1, unsearched) == {2: (0, 20), 3: (20, 30)}
+
+
+def _agents(mission, seed=1):
+    return {a.sysid: a for a in make_agents(mission, seed, "sweep")}
+
+
+def test_strips_follow_the_launch_line_and_are_re_divided_when_a_uav_drops_out(paper_mission):
+    agents = _agents(paper_mission)
+    assert [agents[s].strip() for s in sorted(agents)] == [(10 * k, 10 * k + 10)
+                                                           for k in range(10)]
+    a4 = agents[4]
+    a4.update_roster(50, [s for s in sorted(agents) if s != 5])
+    assert a4.strip()[0] == 30 and 40 < a4.strip()[1] < 50  # it took half of UAV 5's strip
+    a6 = agents[6]
+    a6.update_roster(50, [s for s in sorted(agents) if s != 5])
+    assert a6.strip() == (a4.strip()[1], 60)  # and UAV 6 the other half, the same cut
+    agents[1].update_roster(50, [s for s in sorted(agents) if s != 5])
+    assert agents[1].strip() == (0, 10)  # nobody else changes
+
+
+def test_first_pass_zig_zags_between_the_strip_edges(paper_mission):
+    m = dataclasses.replace(paper_mission, steps=60)
+    path = simulate(m, 1).record.vehicles[1].path
+    xs = [c[0] for c in path[5:60]]
+    assert min(xs) <= 1 and max(xs) >= 8  # bounces across its 10-column strip
+    assert all(0 <= x < 11 for x in xs)
+    assert path[60][1] >= 50  # while climbing the strip about a row per step
+
+
+def test_a_suspicious_cell_pulls_the_uav_back_until_it_is_decided(paper_mission):
+    m = dataclasses.replace(paper_mission, sweep=dataclasses.replace(paper_mission.sweep,
+                                                                     guided_passes=0))
+    config = AgentConfig.from_mission(m)
+    launches = {u.sysid: u.cell for u in m.uavs}
+    agent = SweepAgent(config, 1, (5, 20), 0.0, agent_rng(1, 1), launches=launches,
+                       params=m.sweep)
+    # everything around is searched and empty, but one cell 4 east has net +3 detections
+    i, j = np.indices((config.cols, config.rows))
+    agent.searched.mark(i.ravel(), j.ravel())
+    det = {(9, 20)}
+    for _ in range(3):
+        agent.observe(0, Observation(sysid=2, cell=(9, 20), radius=0.0, detections=det))
+    d = agent.decide(1)
+    assert d.cell[0] == 6  # turns towards it
+    # once dismissed (evidence back at 0) it is worth nothing more than searched ground
+    for _ in range(3):
+        agent.observe(1, Observation(sysid=2, cell=(9, 20), radius=0.0))
+    assert float(agent.tpm.evidence(9, 20, 1)) == pytest.approx(0.0, abs=1e-5)
+
+
+def test_sweep_runs_are_deterministic_safe_and_out_search_the_paper(paper_mission):
+    a = simulate(paper_mission, 3).summary
+    b = simulate(paper_mission, 3).summary
+    assert a == b and a["method"] == "sweep"
+    assert a["threat_incursions"] == 0 and a["collisions"] == 0
+    paper = simulate(paper_mission, 3, method="acoapf", case=2).summary
+    assert a["coverage_curve"][100] > paper["coverage_curve"][100] + 0.15
+    assert a["coverage"] > paper["coverage"] + 0.08
+    assert a["targets_found"] > paper["targets_found"]
+
+
+def test_sweep_parameters_are_validated(tmp_path):
+    from swarm_common.mission import MissionError, load_mission
+
+    path = tmp_path / "m.yaml"
+    path.write_text("grid: {cols: 10, rows: 10, cell_size: 100}\n"
+                    "sensor: {radius: 200, p_detect: 0.9, p_false: 0.1}\n"
+                    "uavs: {count: 2}\nsweep: {horizon: 0}\n")
+    with pytest.raises(MissionError, match=r"m.yaml: sweep.horizon: must be in \[1, 8\]"):
+        load_mission(path)
+    assert Sweep().horizon == 5
