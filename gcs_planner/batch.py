@@ -46,11 +46,13 @@ class BatchResult:
 def share_and_decide(*, agents: dict[int, Agent], steps: dict[int, int],
                      cells: dict[int, Cell], claims: dict[int, Cell | None],
                      scans: dict[int, Observation], last_step: int, comm_range_cells: float,
-                     share: bool, silent: frozenset[int] = frozenset()) -> BatchResult:
+                     share: bool, silent: frozenset[int] = frozenset(),
+                     blind: frozenset[int] = frozenset()) -> BatchResult:
     """Run one batch.
 
     agents/steps/cells/claims cover every UAV still in the search (cells already moved to
-    the members' scanned cells); `scans` holds the members' scans; a member at `last_step`
+    the members' scanned cells); `scans` holds the members' scans; `blind` the members that
+    decide without one (the live planner's scan never came); a member at `last_step`
     takes its scan in but decides nothing. UAVs in `silent` (a blackout) share nothing and
     hear nothing: neither scans nor positions and claims.
     """
@@ -73,7 +75,7 @@ def share_and_decide(*, agents: dict[int, Agent], steps: dict[int, int],
     roster = sorted(agents)
     for s in sorted(scans):
         agents[s].update_roster(steps[s], roster)
-    for s in sorted(scans):
+    for s in sorted(set(scans) | set(blind)):
         if steps[s] >= last_step:
             ended.append(s)
             continue

@@ -68,6 +68,11 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
                       on_traffic=writer.write if writer else None)
     for k, link in enumerate(links):
         runtime.add_link(k, link.name, datagram=link.datagram)
+    if speedup > 1:
+        # the vehicles' GCS failsafe counts in their time: keep a scheduling hiccup of the
+        # planner (1 s of wall time, as for the heartbeat timeout above) from tripping it
+        for v in runtime.vehicles.values():
+            v.gcs_timeout_s = max(5.0, 1.0 * speedup)
     stop = {"signal": None}
 
     def on_signal(signum, frame):

@@ -95,6 +95,9 @@ class Runtime:
         self.vehicles: dict[int, VehicleLink] = {}
         self.vehicle_link: dict[int, int] = {}
         self._parts: dict[int, dict[int, _Parts]] = {}
+        # per UAV, the component that reports its scans and the link it was heard on: scan
+        # triggers go there (a payload's camera component, or the autopilot in vehicle-sim)
+        self.scan_source: dict[int, tuple[int, int]] = {}
         self.now = 0.0
         self.interrupted: str | None = None
         # each vehicle's reported positions, (t, lat, lon, height) as the tlog stores them
@@ -188,7 +191,14 @@ class Runtime:
                 self.log(f"link {self.links[link_id].name}: system {src} is {kind}; "
                          "it is never commanded")
             return
-        if msg.get_srcComponent() != v.compid and mtype not in _ANY_COMPONENT:
+        comp = msg.get_srcComponent()
+        if mtype == "SEARCH_SCAN" or (mtype == "HEARTBEAT" and msg.type == ML.MAV_TYPE_CAMERA
+                                      and src not in self.scan_source):
+            if self.scan_source.get(src) != (comp, link_id):
+                self.log(f"UAV {src}: scans from component {comp} on link "
+                         f"{self.links[link_id].name}; scan triggers go there")
+                self.scan_source[src] = (comp, link_id)
+        if comp != v.compid and mtype not in _ANY_COMPONENT:
             return  # another component of that vehicle (camera, gimbal ...)
         if mtype == "HEARTBEAT":
             if msg.type == ML.MAV_TYPE_GCS:
@@ -262,7 +272,11 @@ class Runtime:
         self.vehicles[sysid].fly_to(north, east, -altitude)
 
     def _trigger_scan(self, sysid: int) -> None:
-        self.vehicles[sysid].command_once(ML.MAV_CMD_DO_DIGICAM_CONTROL, 0, 0, 0, 0, 1)
+        v = self.vehicles[sysid]
+        comp, link_id = self.scan_source.get(sysid, (v.compid, self.vehicle_link.get(sysid)))
+        if link_id is not None:
+            self._send(link_id, ML.MAVLink_command_long_message(
+                sysid, comp, ML.MAV_CMD_DO_DIGICAM_CONTROL, 0, 0, 0, 0, 0, 1, 0, 0))
 
     def _journal(self, sysid, batch, step, seq, frm, to, rule, coverage) -> None:
         self.vehicles[sysid].send(ML.MAVLink_search_decision_message(

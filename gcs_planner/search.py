@@ -85,6 +85,8 @@ class Slot:
     resends: int = 0
     arrived_at: float | None = None
     scan_asked_at: float | None = None
+    scan_asks: int = 0  # triggers sent for the scan awaited at this cell
+    blind: bool = False  # the scan never came: decide without it
     done: bool = False
     active: bool = True
     frame: VehicleFrame | None = None
@@ -151,7 +153,7 @@ class Search:
         return s.link.distance_to_local(n, e) <= self.mission.arrive_radius
 
     def _ready(self, s: Slot) -> bool:
-        return self._searching(s) and s.scan is not None and self._position_ok(s)
+        return self._searching(s) and (s.scan is not None or s.blind) and self._position_ok(s)
 
     def _send_target(self, s: Slot, now: float) -> None:
         if not s.altitude:
@@ -236,10 +238,16 @@ class Search:
             if s.arrived_at is None:
                 s.arrived_at = now
             asked = s.scan_asked_at if s.scan_asked_at is not None else s.arrived_at
-            if now - asked > 2 * timeout:
+            if now - asked > 2 * timeout and not s.blind:
+                if s.scan_asks >= self.mission.planner.scan_retries:
+                    self.out.log(f"UAV {s.sysid}: no scan of {s.target} after {s.scan_asks} "
+                                 "trigger(s); deciding without it")
+                    s.blind = True
+                    return
                 self.out.log(f"UAV {s.sysid}: at {s.target} but no scan came in; asking for one")
                 self.out.trigger_scan(s.sysid)
                 s.scan_asked_at = now
+                s.scan_asks += 1
         elif not self._position_ok(s):
             s.arrived_at = None
 
@@ -274,8 +282,16 @@ class Search:
         batch = self._next_batch()
         obs: dict[int, Observation] = {}
         seqs: dict[int, int] = {}
+        blind = frozenset(s.sysid for s in members if s.scan is None)
         for s in members:
             scan = s.scan
+            s.scan_asks, s.blind = 0, False
+            if scan is None:  # no scan came: it decides from where it is, on what it knows
+                s.cell, s.claim = s.target, None
+                s.scan_asked_at = s.arrived_at = None
+                seqs[s.sysid] = max(s.last_seq, 0)
+                self.record.vehicles[s.sysid].path.append(s.cell)
+                continue
             obs[s.sysid] = observation(s.sysid, scan.cell, scan.radius, scan.detections,
                                        scan.threats)
             seqs[s.sysid] = scan.seq
@@ -293,7 +309,7 @@ class Search:
             scans=obs, last_step=self.record.steps,
             comm_range_cells=self.mission.acoapf.comm_range / self.mission.grid.cell_size,
             share=self.mission.acoapf.share == "observations",
-            silent=silent_at(self.mission.events, members[0].step))
+            silent=silent_at(self.mission.events, members[0].step), blind=blind)
         for step, sysid, cell, p in result.confirmations:
             self.record.confirmations.append((step, sysid, cell))
             self.out.confirmed(sysid, step, cell, p)
@@ -315,6 +331,7 @@ class Search:
             if d.cell == before:  # holding: no pass over a cell centre, so ask for the scan
                 self.out.trigger_scan(sysid)
                 s.scan_asked_at = now
+                s.scan_asks = 1
         goal = self.mission.planner.coverage_goal
         if goal is not None and self.coverage() >= goal:
             self.out.log(f"coverage goal {100 * goal:.1f} % reached: ending the search")

@@ -316,6 +316,12 @@ class Planner:
     end_action: str = _f("RTL", "what every vehicle does when the search ends",
                          _one_of("RTL", "LAND"))
     interrupt_action: str = _f("RTL", "safe mode on Ctrl-C", _one_of("RTL", "LOITER"))
+    scan_retries: int = _f(3, "scan triggers (MAV_CMD_DO_DIGICAM_CONTROL) sent for a scan that "
+                           "does not come before the UAV decides without it (a payload that "
+                           "accepts and brings nothing must not stall the search)", _ge(0))
+    gcs_failsafe: bool = _f(True, "before arming, read FS_GCS_ENABLE and set it to 1 (RTL) "
+                            "when it is 0 (ArduCopter's default), so a ground station that "
+                            "dies leaves every vehicle flying home")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -22,7 +22,7 @@ EDGES = {
     "gcs_planner/cli.py", "gcs_planner/bench.py", "gcs_planner/transport.py",
     "gcs_planner/live.py", "gcs_planner/demo.py", "gcs_planner/replay_out.py",
     "gcs_planner/sitl.py",  # starts ArduCopter SITL processes
-    "vehicle_sim/server.py", "vehicle_sim/cli.py",
+    "vehicle_sim/server.py", "vehicle_sim/cli.py", "vehicle_sim/payload_link.py",
     "gcs_planner/view/server.py",  # the browser view's web server
 }
 

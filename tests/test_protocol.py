@@ -20,6 +20,7 @@ class ScriptedVehicle:
         self.answers: dict[int, list[int | None]] = {}  # command -> results to give in turn
         self.texts: dict[int, str] = {}  # command -> STATUSTEXT sent before a refusal
         self.received: list = []
+        self.params = {"FS_GCS_ENABLE": 0.0, "FS_GCS_TIMEOUT": 5.0}  # ArduCopter's defaults
 
     def feed(self, msg, now):
         self.link.handle(msg, now)
@@ -41,6 +42,12 @@ class ScriptedVehicle:
         """Answer whatever the link sent, then tick it."""
         for msg in self.link.outbox:
             self.received.append(msg)
+            if msg.get_type() in ("PARAM_SET", "PARAM_REQUEST_READ"):  # answered PARAM_VALUE
+                name = msg.param_id
+                if msg.get_type() == "PARAM_SET":
+                    self.params[name] = msg.param_value
+                self.feed(ML.MAVLink_param_value_message(name.encode(), self.params[name], 2,
+                                                         len(self.params), 0), now)
             if msg.get_type() != "COMMAND_LONG":
                 continue
             queue = self.answers.get(msg.command)
@@ -176,3 +183,45 @@ def test_takeoff_whose_ack_was_lost_counts_once_the_vehicle_climbs(small_mission
     v.feed(ML.MAVLink_local_position_ned_message(0, 0, 0, -3.0, 0, 0, -1.0), t)
     run(v, t, 1.0)
     assert link.state is State.CLIMBING
+
+
+def test_gcs_failsafe_is_read_and_set_to_rtl_before_arming(small_mission):
+    v, link, lines = make(small_mission)
+    v.heartbeat(0.0)
+    v.ready(0.0)
+    run(v, 0.0, 12.0)
+    assert v.params["FS_GCS_ENABLE"] == 1.0
+    kinds = [m.get_type() if m.get_type() != "COMMAND_LONG" else m.command for m in v.received]
+    assert kinds.index("PARAM_REQUEST_READ") < kinds.index("PARAM_SET") < kinds.index(
+        ML.MAV_CMD_COMPONENT_ARM_DISARM)
+    assert v.armed
+    assert any("setting it to 1 (RTL)" in line for line in lines)
+
+
+def test_gcs_failsafe_already_on_is_left_as_the_user_set_it(small_mission):
+    v, link, lines = make(small_mission)
+    v.params["FS_GCS_ENABLE"] = 5.0  # LAND
+    v.heartbeat(0.0)
+    v.ready(0.0)
+    run(v, 0.0, 12.0)
+    assert v.params["FS_GCS_ENABLE"] == 5.0 and v.armed
+    assert not any(m.get_type() == "PARAM_SET" for m in v.received)
+
+
+def test_gcs_failsafe_off_in_the_mission_is_not_touched(small_mission):
+    v, link, lines = make(small_mission, gcs_failsafe=False)
+    v.heartbeat(0.0)
+    v.ready(0.0)
+    run(v, 0.0, 12.0)
+    assert v.armed and not any(m.get_type().startswith("PARAM") for m in v.received)
+
+
+def test_a_vehicle_that_never_answers_params_is_not_armed(small_mission):
+    v, link, lines = make(small_mission)
+    v.params = {}
+    v.step = lambda now, _s=v.step: (link.outbox.__setitem__(slice(None), [
+        m for m in link.outbox if not m.get_type().startswith("PARAM")]), _s(now))
+    v.heartbeat(0.0)
+    v.ready(0.0)
+    run(v, 0.0, 60.0)
+    assert not v.armed and link.state is State.FAILED

@@ -91,3 +91,65 @@ def test_a_gcs_heartbeat_goes_out_at_1_hz_on_every_link(rt):
                 assert msg.type == ML.MAV_TYPE_GCS and msg.get_srcSystem() == 255
                 beats[link] = beats.get(link, 0) + 1
     assert beats == {0: 4, 1: 4}  # at 100.0, 101.0, 102.0 and 103.0
+
+
+def _commands(rt):
+    out = []
+    for link, data in rt.outgoing():
+        for msg in ML.MAVLink(None).parse_buffer(data) or []:
+            if msg.get_type() == "COMMAND_LONG":
+                out.append((link, msg.target_component, msg.command))
+    return out
+
+
+def test_scan_triggers_go_to_the_component_and_link_that_reports_scans(rt):
+    rt.add_link(1, "payload")
+    rt.receive(0, packet(heartbeat()), 1.0)
+    rt._trigger_scan(1)  # nothing heard from a payload: the autopilot (vehicle-sim scans)
+    assert (0, 1, ML.MAV_CMD_DO_DIGICAM_CONTROL) in _commands(rt)
+    rt.receive(1, packet(heartbeat(ML.MAV_TYPE_CAMERA), compid=100), 1.0)
+    rt._trigger_scan(1)
+    assert (1, 100, ML.MAV_CMD_DO_DIGICAM_CONTROL) in _commands(rt)
+    assert rt.vehicle_link[1] == 0  # the camera's heartbeat does not move the vehicle
+    rt.receive(0, packet(scan(), compid=154), 1.0)  # the scans come from another component
+    rt._trigger_scan(1)
+    assert _commands(rt) == [(0, 154, ML.MAV_CMD_DO_DIGICAM_CONTROL)]
+
+
+def test_a_scan_that_never_comes_is_asked_for_a_bounded_number_of_times(small_mission):
+    """A payload that answers ACCEPTED and brings nothing: the UAV decides without it."""
+    import dataclasses
+
+    from gcs_planner.protocol.vehicle import State
+    from gcs_planner.search import CompletedScan
+    from swarm_common.geo import LatLon
+
+    mission = dataclasses.replace(small_mission, planner=dataclasses.replace(
+        small_mission.planner, scan_retries=2))
+    lines: list[str] = []
+    rt = Runtime(mission, 1, log=lines.append)
+    rt.add_link(0, "test")
+    search = rt.search
+    asked = []
+    search.out.trigger_scan = asked.append
+    s = search.slots[1]
+    for slot in search.slots.values():  # every UAV searching, at its cell (shared origin)
+        slot.link.state = State.SEARCHING
+        slot.link.origin = LatLon(mission.origin.lat, mission.origin.lon)
+    search.tick(0.0)  # frames made, targets sent
+    for slot in search.slots.values():
+        n, e = slot.target_local
+        slot.link.local = (n, e, -mission.flight.altitude)
+        slot.link.last_heartbeat = 0.0
+    for sysid in (2, 3):
+        search.scan_complete(sysid, CompletedScan(seq=0, cell=search.slots[sysid].target,
+                                                  radius=300.0, detections=(), threats=()))
+    t = 0.0
+    while search.round_step == 0 and t < 600.0:
+        t += 0.5
+        search.tick(t)
+    assert search.round_step == 1, "the round never went on"
+    assert asked == [1, 1]  # two triggers, then no more
+    assert any("deciding without it" in line for line in lines)
+    assert s.step == 1 and search.slots[2].step == 1  # all decided in one round
+    assert len(search.record.scans) == 2  # no scan was invented for UAV 1

@@ -27,6 +27,9 @@ examples:
       every vehicle on one shared link (a mesh radio), told apart by system id
   vehicle-sim missions/paper.yaml --out udpin:127.0.0.1:14560 --out udpin:127.0.0.1:14561
       one listening link per vehicle (give --out once per UAV)
+  vehicle-sim payload missions/sitl.yaml --sysid 1 --autopilot tcp:127.0.0.1:5760 \\
+      --gcs udpout:127.0.0.1:14550
+      the search payload alone, between a real autopilot (or SITL) and the ground station
 """
 
 
@@ -51,6 +54,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["payload"]:  # `vehicle-sim payload ...`: the search payload on its own
+        from vehicle_sim.payload_link import main as payload_main
+
+        return payload_main(argv[1:])
     args = build_parser().parse_args(argv)
     if not args.speedup > 0:
         print(f"vehicle-sim: --speedup must be > 0, got {args.speedup}", file=sys.stderr)

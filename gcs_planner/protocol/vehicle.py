@@ -14,6 +14,10 @@ take. ArduCopter's documented behaviour drives the conditions:
   GUIDED       DO_SET_MODE(custom, 4); done when the heartbeat shows GUIDED
   WAIT_READY   done when the vehicle reports it can arm (SYS_STATUS pre-arm bit healthy, or
                EKF_STATUS_REPORT with a good absolute horizontal position)
+  FAILSAFE     (`planner.gcs_failsafe`, default on) FS_GCS_ENABLE read with
+               PARAM_REQUEST_READ and, if 0 (ArduCopter's default: off), set to 1 (RTL) with
+               PARAM_SET until PARAM_VALUE shows it; FS_GCS_TIMEOUT raised to `gcs_timeout_s`
+               when that is set (sped-up simulators); done when both read back
   ARMING       COMPONENT_ARM_DISARM(1); done when the heartbeat shows armed
   TAKEOFF      NAV_TAKEOFF(alt); done when accepted (it fails until the EKF has a position)
   CLIMBING     done at 95 % of the search altitude
@@ -73,6 +77,7 @@ class State(enum.Enum):
     CONNECTING = "connecting"
     GUIDED = "guided"
     WAIT_READY = "wait-ready"
+    FAILSAFE = "gcs-failsafe"
     ARMING = "arming"
     TAKEOFF = "takeoff"
     CLIMBING = "climbing"
@@ -131,8 +136,12 @@ SEQUENCE: dict[State, Step] = {
                            "position and EKF origin"),
     State.GUIDED: Step(_set_mode(GUIDED), lambda v: v.custom_mode == GUIDED, State.WAIT_READY,
                        lambda v: None, "GUIDED mode"),
-    State.WAIT_READY: Step(None, lambda v: v.ready_to_arm, State.ARMING, lambda v: 120.0,
+    State.WAIT_READY: Step(None, lambda v: v.ready_to_arm, State.FAILSAFE, lambda v: 120.0,
                            "ready to arm"),
+    State.FAILSAFE: Step(None, lambda v: v.failsafe_set, State.ARMING,
+                         lambda v: v.mission.planner.command_timeout_s
+                         * (v.mission.planner.command_retries + 2),
+                         "GCS failsafe set (FS_GCS_ENABLE)"),
     State.ARMING: Step(lambda v: (ML.MAV_CMD_COMPONENT_ARM_DISARM, (1,)), lambda v: v.armed,
                        State.TAKEOFF, lambda v: None, "arming"),
     # ArduCopter accepts NAV_TAKEOFF once: a retry after a lost ack is FAILED, so climbing
@@ -198,6 +207,9 @@ class VehicleLink:
     _origin_asked_at: float | None = None
     _streams_asked: bool = False
     _end_taken: bool = False  # the end action's mode was shown once
+    params: dict[str, float] = field(default_factory=dict)  # PARAM_VALUEs seen
+    gcs_timeout_s: float | None = None  # FS_GCS_TIMEOUT at least this (sped-up simulators)
+    _param_asked_at: float | None = None
 
     # ------------------------------------------------------------ derived facts
     @property
@@ -216,6 +228,41 @@ class VehicleLink:
     def ready_to_arm(self) -> bool:
         good = ML.EKF_POS_HORIZ_ABS | ML.EKF_PRED_POS_HORIZ_ABS
         return self.prearm_ok or (self.ekf_flags & good) == good
+
+    @property
+    def failsafe_set(self) -> bool:
+        """The GCS failsafe is on (or not wanted), as the vehicle's PARAM_VALUEs show."""
+        if not self.mission.planner.gcs_failsafe:
+            return True
+        if self.params.get("FS_GCS_ENABLE", 0.0) == 0.0:
+            return False
+        return self.gcs_timeout_s is None or (
+            self.params.get("FS_GCS_TIMEOUT", 0.0) >= self.gcs_timeout_s - 1e-3)
+
+    def _drive_failsafe(self) -> None:
+        """Read, then set, FS_GCS_ENABLE (and FS_GCS_TIMEOUT); resent until read back."""
+        if self.failsafe_set or (self._param_asked_at is not None and self.now
+                                 - self._param_asked_at < self.mission.planner.command_timeout_s):
+            return
+        self._param_asked_at = self.now
+        fs = self.params.get("FS_GCS_ENABLE")
+        if fs is None:
+            self.send(ML.MAVLink_param_request_read_message(self.sysid, self.compid,
+                                                            b"FS_GCS_ENABLE", -1))
+        elif fs == 0.0:
+            self.log(f"UAV {self.sysid}: FS_GCS_ENABLE is 0 (GCS failsafe off); setting it to "
+                     "1 (RTL)")
+            self.send(ML.MAVLink_param_set_message(self.sysid, self.compid, b"FS_GCS_ENABLE",
+                                                   1.0, ML.MAV_PARAM_TYPE_INT8))
+        timeout = self.params.get("FS_GCS_TIMEOUT")
+        if self.gcs_timeout_s is not None:
+            if timeout is None:
+                self.send(ML.MAVLink_param_request_read_message(self.sysid, self.compid,
+                                                                b"FS_GCS_TIMEOUT", -1))
+            elif timeout < self.gcs_timeout_s - 1e-3:
+                self.send(ML.MAVLink_param_set_message(
+                    self.sysid, self.compid, b"FS_GCS_TIMEOUT", float(self.gcs_timeout_s),
+                    ML.MAV_PARAM_TYPE_REAL32))
 
     @property
     def landed(self) -> bool:
@@ -327,6 +374,8 @@ class VehicleLink:
             self._drive_command(step)
             if self.state in FINAL:
                 return
+        if self.state is State.FAILSAFE:
+            self._drive_failsafe()
         if step.done(self):
             self._enter(step.next)
             return
@@ -466,6 +515,14 @@ class VehicleLink:
         self.last_text = text.rstrip("\x00")
         self.log(f"UAV {self.sysid} says: {self.last_text}")
 
+    def _on_param(self, msg) -> None:
+        name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(
+            errors="replace")
+        name = name.rstrip("\x00")
+        self.params[name] = float(msg.param_value)
+        if name.startswith("FS_GCS_"):
+            self._param_asked_at = None  # answered: the next step goes out at once
+
     def _on_target(self, msg) -> None:
         self.target_echo = echo = (msg.x, msg.y, msg.z)
         if self.state is not State.SEARCHING or not self._sent_targets:
@@ -496,9 +553,9 @@ _HANDLERS = {
     "EXTENDED_SYS_STATE": VehicleLink._on_ext_state,
     "STATUSTEXT": VehicleLink._on_text,
     "POSITION_TARGET_LOCAL_NED": VehicleLink._on_target,
+    "PARAM_VALUE": VehicleLink._on_param,
     # seen and deliberately not used by the sequence
     "HOME_POSITION": None,
     "ATTITUDE": None,
     "VFR_HUD": None,
-    "PARAM_VALUE": None,
 }
