@@ -173,6 +173,22 @@ def _finish_live(args, mission, result, extra_files=None) -> int:
     return 0
 
 
+def cmd_sitl(args) -> int:
+    from gcs_planner.sitl import find_arducopter, fly_fleet
+
+    binary = find_arducopter(args.arducopter)
+    if binary is None:
+        raise MissionError(f"{args.arducopter or 'ArduCopter SITL'}: no such executable (give "
+                           "--arducopter PATH or set $ARDUCOPTER_SITL)")
+    if not args.speedup > 0:
+        raise MissionError(f"--speedup: must be > 0, got {args.speedup}")
+    run_args = [a for opt in ("tlog", "json", "plot") if getattr(args, opt)
+                for a in (f"--{opt}", str(Path(getattr(args, opt)).resolve()))]
+    return fly_fleet(args.mission, binary=binary, speedup=args.speedup, seed=args.seed,
+                     drop=args.drop, run_args=run_args,
+                     keep=str(Path(args.keep).resolve()) if args.keep else None)
+
+
 def cmd_run(args) -> int:
     mission = _mission(args.mission, args.case, args.steps, args.method)  # fail before imports
     from gcs_planner.live import run_live
@@ -429,6 +445,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=float, default=1.0, help="times the recorded pace")
     _view_args(p, replay=True)
     p.set_defaults(func=cmd_replay)
+    p = sub.add_parser(
+        "sitl", help="fly the mission against ArduCopter SITL: one SITL and one search "
+                     "payload per UAV in a private network namespace, then `run`",
+        epilog="example: sudo gcs-planner sitl missions/sitl.yaml --tlog sitl.tlog "
+               "(run's options after the mission are passed on: --tlog, --json, --plot)")
+    p.add_argument("mission")
+    p.add_argument("--arducopter", metavar="PATH",
+                   help="the SITL binary (default $ARDUCOPTER_SITL, else "
+                        "../shared/sitl/arducopter beside the repository)")
+    p.add_argument("--speedup", type=float, default=10.0,
+                   help="SITL's clock speed-up (default 10; three SITL keep up to ~20x on 2 cores)")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--drop", type=float, default=0.0, metavar="F",
+                   help="the payloads lose this fraction of scans (to test the planner)")
+    p.add_argument("--keep", metavar="DIR",
+                   help="keep SITL's and the payloads' files and logs in DIR")
+    p.add_argument("--tlog")
+    p.add_argument("--json")
+    p.add_argument("--plot")
+    p.set_defaults(func=cmd_sitl)
+
     p = sub.add_parser("missions", help="list the missions shipped with the package (any "
                                         "command takes one by name, e.g. `demo small`)")
     p.set_defaults(func=cmd_missions)

@@ -38,8 +38,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["ENV_BINARY", "IN_NETNS_ENV", "Sitl", "find_arducopter", "in_netns", "lo_up",
-           "netns_argv", "sitl_ports"]
+__all__ = ["ENV_BINARY", "IN_NETNS_ENV", "Sitl", "SitlFleet", "find_arducopter", "in_netns",
+           "launch_home", "lo_up", "netns_argv", "sitl_ports"]
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 ENV_BINARY = "ARDUCOPTER_SITL"
@@ -160,6 +160,130 @@ class Sitl:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait()
+
+
+def launch_home(mission, uav) -> tuple[float, float, float, float]:
+    """Where a UAV's SITL starts: its mission home if given, else its launch cell's centre;
+    on the ground at the mission origin's altitude, facing its mission heading."""
+    from swarm_common.grid import GridFrame
+
+    home = getattr(uav, "home", None)
+    if home is not None:
+        return (home.lat, home.lon, home.alt if home.alt is not None else mission.origin.alt,
+                uav.heading)
+    ll = GridFrame(mission.grid, mission.origin).latlon_of_cell(uav.cell)
+    return (ll.lat, ll.lon, mission.origin.alt, uav.heading)
+
+
+@dataclass
+class SitlFleet:
+    """One SITL and one search payload per UAV of a mission (inside a namespace)."""
+
+    sitls: list[Sitl]
+    payloads: list[subprocess.Popen]
+    gcs_urls: list[str]  # where the ground station listens for UAV k (udpin)
+
+    @classmethod
+    def start(cls, mission_path: str | Path, mission, binary: str | Path, workdir: str | Path,
+              *, speedup: float = 10.0, seed: int = 1, drop: float = 0.0,
+              params: Mapping[str, float] | None = None, gcs_port_base: int = 14550) -> SitlFleet:
+        """SITL instance k for the k-th UAV (system-id order) at its home, and its payload
+        `vehicle-sim payload` between SITL's SERIAL0 and udpout:127.0.0.1:gcs_port_base+k."""
+        workdir = Path(workdir)
+        fleet = cls([], [], [])
+        try:
+            for k, uav in enumerate(sorted(mission.uavs, key=lambda u: u.sysid)):
+                sitl = Sitl.start(binary, workdir=workdir / f"sitl{k}", instance=k,
+                                  sysid=uav.sysid, home=launch_home(mission, uav),
+                                  speedup=speedup, params=params)
+                fleet.sitls.append(sitl)
+            for k, sitl in enumerate(fleet.sitls):
+                sitl.wait_listening()
+                port = gcs_port_base + k
+                log = open(workdir / f"payload{k}.log", "wb")  # noqa: SIM115 (kept by Popen)
+                fleet.payloads.append(subprocess.Popen(
+                    [sys.executable, "-m", "vehicle_sim.cli", "payload", str(mission_path),
+                     "--sysid", str(sitl.sysid), "--autopilot", sitl.url,
+                     "--gcs", f"udpout:127.0.0.1:{port}", "--seed", str(seed),
+                     "--drop", f"{drop:g}"], stdout=log, stderr=subprocess.STDOUT,
+                    stdin=subprocess.DEVNULL))
+                log.close()
+                fleet.gcs_urls.append(f"udpin:127.0.0.1:{port}")
+        except BaseException:
+            fleet.stop()
+            raise
+        return fleet
+
+    def stop(self) -> None:
+        """Stop every payload and every SITL this fleet started."""
+        for p in self.payloads:
+            if p.poll() is None:
+                p.terminate()
+        for p in self.payloads:
+            try:
+                p.wait(5.0)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        for sitl in self.sitls:
+            sitl.stop()
+
+
+def fly_fleet(mission_path: str, *, binary: str | Path, speedup: float = 10.0, seed: int = 1,
+              drop: float = 0.0, run_args: Sequence[str] = (), keep: str | None = None) -> int:
+    """`gcs-planner sitl`: SITL and a payload per UAV, then `gcs-planner run` against them,
+    all inside a private network namespace (entered here when not in one yet). Cleans up
+    every process it started; returns the planner's exit code."""
+    import tempfile
+
+    from swarm_common.mission import load_mission
+
+    mission = load_mission(mission_path)  # MissionError (exit 2) before anything starts
+    if not in_netns():
+        argv = [sys.executable, "-m", "gcs_planner.cli", "sitl", str(mission_path),
+                "--arducopter", str(binary), "--speedup", f"{speedup:g}", "--seed", str(seed),
+                "--drop", f"{drop:g}", *(["--keep", keep] if keep else []), *run_args]
+        try:
+            return subprocess.run(netns_argv(argv)).returncode
+        except KeyboardInterrupt:
+            return 130
+    stop = {"signal": None}
+
+    def on_signal(signum, frame):
+        stop["signal"] = signum
+
+    old = {sg: signal.signal(sg, on_signal) for sg in (signal.SIGINT, signal.SIGTERM)}
+    tmp = None if keep else tempfile.TemporaryDirectory(prefix="acoapf-sitl-")
+    workdir = Path(keep or tmp.name)
+    fleet = planner = None
+    try:
+        fleet = SitlFleet.start(mission_path, mission, binary, workdir, speedup=speedup,
+                                seed=seed, drop=drop)
+        print(f"gcs-planner sitl: {len(fleet.sitls)} SITL copters at {speedup:g}x with their "
+              f"payloads in {workdir}", file=sys.stderr, flush=True)
+        connects = [a for url in fleet.gcs_urls for a in ("--connect", url)]
+        planner = subprocess.Popen([sys.executable, "-m", "gcs_planner.cli", "run",
+                                    str(mission_path), "--speedup", f"{speedup:g}", "--seed",
+                                    str(seed), *connects, *run_args])
+        while planner.poll() is None:
+            if stop["signal"] is not None:
+                planner.send_signal(stop["signal"])  # it sends the fleet home, then exits
+                stop["signal"] = None
+            try:
+                planner.wait(0.2)
+            except subprocess.TimeoutExpired:
+                pass
+        return planner.returncode
+    finally:
+        if planner is not None and planner.poll() is None:
+            planner.kill()
+            planner.wait()
+        if fleet is not None:
+            fleet.stop()
+        if tmp is not None:
+            tmp.cleanup()
+        for sg, h in old.items():
+            signal.signal(sg, h)
 
 
 def _exec_main(argv: Sequence[str]) -> int:

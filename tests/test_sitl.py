@@ -4,6 +4,7 @@ network namespace (`unshare -n`, as root). Skipped only when the binary is absen
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -37,3 +38,101 @@ def test_launcher_starts_one_sitl_with_its_sysid_and_extra_parameters():
     assert r["autopilot"] == 3  # MAV_AUTOPILOT_ARDUPILOTMEGA
     assert r["FS_GCS_TIMEOUT"] == pytest.approx(7.0)
     assert r["FS_GCS_ENABLE"] == 0.0  # ArduCopter's default: the planner must set it
+
+
+# ----------------------------------------------------------------------------- the fleet
+
+def tlog_messages(path: Path) -> list:
+    """Every message of a tlog, decoded with our dialect."""
+    from pymavlink import mavutil
+
+    from swarm_common.dialect import mavlink
+
+    log = mavutil.mavlogfile(str(path), robust_parsing=True)
+    log.first_byte = False  # keep our dialect's codec
+    log.mav = mavlink().MAVLink(log, srcSystem=255, srcComponent=0)
+    log.mav.robust_parsing = True
+    out = []
+    while True:
+        msg = log.recv_msg()
+        if msg is None:
+            return out
+        if msg.get_type() != "BAD_DATA":
+            out.append(msg)
+
+
+def check_flight(mission, msgs) -> dict:
+    """What the done-means asks of a SITL flight, from its tlog alone."""
+    from swarm_common.geo import LatLon, latlon_to_ne
+    from swarm_common.grid import GridFrame
+
+    grid = GridFrame(mission.grid, mission.origin)
+    sysids = sorted(u.sysid for u in mission.uavs)
+    track = {s: [] for s in sysids}  # (index in the log, lat, lon, relative alt)
+    decisions = {s: [] for s in sysids}  # (index, to cell, rule)
+    armed = {s: False for s in sysids}
+    last_hb = {}
+    for k, m in enumerate(msgs):
+        src, t = m.get_srcSystem(), m.get_type()
+        if t == "GLOBAL_POSITION_INT" and src in track and m.get_srcComponent() == 1 and m.lat:
+            track[src].append((k, m.lat * 1e-7, m.lon * 1e-7, m.relative_alt / 1000.0))
+        elif t == "SEARCH_DECISION" and src == 255:
+            decisions[m.uav_sysid].append((k, (m.to_x, m.to_y), m.rule))
+        elif t == "HEARTBEAT" and src in armed and m.get_srcComponent() == 1:
+            armed[src] |= bool(m.base_mode & 128)
+            last_hb[src] = m
+    missed = []
+    for s in sysids:
+        ds = [d for d in decisions[s] if d[2] <= 3]  # decisions, not END / LOST entries
+        for n, (k, cell, _) in enumerate(ds):
+            end = ds[n + 1][0] if n + 1 < len(ds) else len(msgs)
+            centre = grid.latlon_of_cell(cell)
+            near = [math.hypot(*latlon_to_ne(centre, LatLon(lat, lon)))
+                    for i, lat, lon, _ in track[s] if k < i < end]
+            if not near or min(near) > 5.0:
+                missed.append((s, n, cell, round(min(near), 1) if near else None))
+    entries = 0
+    for s in sysids:
+        for _, lat, lon, _alt in track[s]:
+            x, y = grid.xy_of_latlon(LatLon(lat, lon))
+            entries += any(math.hypot(x - th.x, y - th.y) < th.radius
+                           for th in mission.truth.threats)
+    home_err = {}
+    for s, u in zip(sysids, sorted(mission.uavs, key=lambda u: u.sysid), strict=True):
+        _, lat, lon, alt = track[s][-1]
+        home_err[s] = (math.hypot(*latlon_to_ne(grid.latlon_of_cell(u.cell), LatLon(lat, lon))),
+                       alt)
+    return {"armed": armed, "decisions": {s: len(d) for s, d in decisions.items()},
+            "missed": missed, "threat_entries": entries, "home": home_err,
+            "disarmed_at_end": {s: not (hb.base_mode & 128) for s, hb in last_hb.items()}}
+
+
+def test_three_sitl_copters_fly_the_search_through_their_payloads(tmp_path):
+    """`gcs-planner sitl`: three ArduCopter SITL at 10x at different homes, a payload each,
+    the planner over UDP; the tlog shows the whole flight, and coverage is the headless run's."""
+    from gcs_planner.headless import simulate
+    from swarm_common.mission import load_mission
+
+    mission_path = ROOT / "missions" / "sitl.yaml"
+    mission = load_mission(mission_path)
+    tlog, summary = tmp_path / "sitl.tlog", tmp_path / "sitl.json"
+    proc = subprocess.run(
+        [sys.executable, "-m", "gcs_planner.cli", "sitl", str(mission_path), "--speedup", "10",
+         "--seed", "1", "--tlog", str(tlog), "--json", str(summary), "--keep",
+         str(tmp_path / "files")], capture_output=True, text=True, timeout=240, cwd=ROOT,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert proc.returncode == 0, proc.stderr[-6000:]
+    msgs = tlog_messages(tlog)
+    homes = {m.get_srcSystem(): (m.latitude, m.longitude) for m in msgs
+             if m.get_type() == "HOME_POSITION" and m.latitude}
+    assert sorted(homes) == [1, 2, 3] and len(set(homes.values())) == 3  # three geodetic homes
+    r = check_flight(mission, msgs)
+    assert all(r["armed"].values()), r
+    assert r["decisions"] == {1: 9, 2: 9, 3: 9}, r  # 8 decisions and the END entry each
+    assert r["missed"] == [], r
+    assert r["threat_entries"] == 0
+    for s, (dist, alt) in r["home"].items():
+        assert dist < 5.0 and alt < 1.0, (s, dist, alt)
+    assert all(r["disarmed_at_end"].values()), r
+    live = json.loads(summary.read_text())
+    assert live["coverage"] == pytest.approx(simulate(mission, 1).summary["coverage"])
