@@ -10,13 +10,19 @@ stops every process it started. Run one by hand as root:
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 from pymavlink import mavutil
 
-from gcs_planner.sitl import Sitl, find_arducopter, in_netns
+from gcs_planner.sitl import Sitl, SitlFleet, find_arducopter, in_netns
+from swarm_common.mission import load_mission
+
+ROOT = Path(__file__).resolve().parent.parent
 
 HOME = (-35.363262, 149.165237, 584.0, 0.0)
 
@@ -65,7 +71,117 @@ def scenario_boot() -> dict:
             sitl.stop()
 
 
-SCENARIOS = {"boot": scenario_boot}
+class Observer:
+    """A second, passive ground-station link to each vehicle (system 254, no heartbeats, so
+    it never counts for the GCS failsafe): mode, armed, altitude and the vehicle's own clock
+    (time_boot_ms), which is what every wait below is measured in."""
+
+    def __init__(self, urls: dict[int, str]):
+        self.conns = {s: connect(u) for s, u in urls.items()}
+        self.ms = dict.fromkeys(urls, 0)
+        self.mode = dict.fromkeys(urls)
+        self.armed = dict.fromkeys(urls, False)
+        self.alt = dict.fromkeys(urls, 0.0)
+        self.params: dict[tuple[int, str], float] = {}
+        self.mode_at: dict[tuple[int, int], int] = {}  # (sysid, mode) -> first ms seen in it
+        for s, c in self.conns.items():
+            c.mav.command_long_send(s, 1, 511, 0, 33, 250000, 0, 0, 0, 0, 0)
+
+    def poll(self) -> None:
+        for s, c in self.conns.items():
+            while True:
+                m = c.recv_match(blocking=False)
+                if m is None:
+                    break
+                if m.get_srcSystem() != s or m.get_srcComponent() != 1:
+                    continue
+                t = m.get_type()
+                if hasattr(m, "time_boot_ms"):
+                    self.ms[s] = max(self.ms[s], m.time_boot_ms)
+                if t == "HEARTBEAT":
+                    self.mode[s] = m.custom_mode
+                    self.armed[s] = bool(m.base_mode & 128)
+                    self.mode_at.setdefault((s, m.custom_mode), self.ms[s])
+                elif t == "GLOBAL_POSITION_INT":
+                    self.alt[s] = m.relative_alt / 1000.0
+                elif t == "PARAM_VALUE":
+                    self.params[(s, m.param_id)] = m.param_value
+
+    def wait(self, cond, wall_timeout: float, what: str) -> None:
+        deadline = time.monotonic() + wall_timeout
+        while not cond():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"{what}: not after {wall_timeout:.0f} s; mode {self.mode} "
+                                   f"armed {self.armed} alt {self.alt}")
+            self.poll()
+            time.sleep(0.01)
+
+    def param(self, s: int, name: str) -> float:
+        self.conns[s].mav.param_request_read_send(s, 1, name.encode(), -1)
+        self.wait(lambda: (s, name) in self.params, 30, f"{name} of {s}")
+        return self.params[(s, name)]
+
+    def close(self) -> None:
+        for c in self.conns.values():
+            c.close()
+
+
+def kill_planner_mid_search(planner, urls: dict[int, str], altitude: float,
+                            settle_s: float = 15.0, wall_timeout: float = 150.0) -> dict:
+    """Wait until every vehicle searches (armed, GUIDED, at altitude) for `settle_s` of its
+    own time, SIGKILL the planner, and time each vehicle's switch to RTL and its landing."""
+    obs = Observer(urls)
+    try:
+        sysids = sorted(urls)
+        searching = {}
+
+        def all_searching():
+            for s in sysids:
+                if s not in searching and obs.armed[s] and obs.mode[s] == 4 \
+                        and obs.alt[s] > 0.9 * altitude:
+                    searching[s] = obs.ms[s]
+            return len(searching) == len(sysids) and all(
+                obs.ms[s] - searching[s] > 1000 * settle_s for s in sysids)
+
+        obs.wait(all_searching, wall_timeout, "every vehicle searching")
+        fs = {s: (obs.param(s, "FS_GCS_ENABLE"), obs.param(s, "FS_GCS_TIMEOUT")) for s in sysids}
+        assert planner.poll() is None, "the planner ended before it was killed"
+        obs.poll()
+        killed_ms = dict(obs.ms)
+        planner.send_signal(signal.SIGKILL)
+        planner.wait()
+        obs.mode_at = {k: v for k, v in obs.mode_at.items() if v >= min(killed_ms.values())}
+        obs.wait(lambda: all((s, 6) in obs.mode_at for s in sysids), wall_timeout, "RTL")
+        obs.wait(lambda: not any(obs.armed.values()), wall_timeout, "landed and disarmed")
+        return {str(s): {"fs_gcs_enable": fs[s][0], "fs_gcs_timeout": fs[s][1],
+                         "rtl_after_s": (obs.mode_at[(s, 6)] - killed_ms[s]) / 1000.0,
+                         "alt_end": obs.alt[s]} for s in sysids}
+    finally:
+        obs.close()
+
+
+def scenario_sigkill() -> dict:
+    """Three SITL with payloads, the planner killed with SIGKILL mid-search."""
+    mission_path = ROOT / "missions" / "sitl.yaml"
+    mission = load_mission(mission_path)
+    with tempfile.TemporaryDirectory() as d:
+        fleet = SitlFleet.start(mission_path, mission, find_arducopter(), d, speedup=10)
+        planner = None
+        try:
+            connects = [a for u in fleet.gcs_urls for a in ("--connect", u)]
+            planner = subprocess.Popen([sys.executable, "-m", "gcs_planner.cli", "run",
+                                        str(mission_path), "--speedup", "10", *connects],
+                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            urls = {s.sysid: s.url_serial1 for s in fleet.sitls}
+            return kill_planner_mid_search(planner, urls, mission.flight.altitude)
+        finally:
+            if planner is not None and planner.poll() is None:
+                planner.kill()
+                planner.wait()
+            fleet.stop()
+
+
+SCENARIOS = {"boot": scenario_boot, "sigkill": scenario_sigkill}
 
 
 def main(argv: list[str]) -> int:

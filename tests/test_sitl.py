@@ -136,3 +136,33 @@ def test_three_sitl_copters_fly_the_search_through_their_payloads(tmp_path):
     assert all(r["disarmed_at_end"].values()), r
     live = json.loads(summary.read_text())
     assert live["coverage"] == pytest.approx(simulate(mission, 1).summary["coverage"])
+
+
+def test_sigkill_of_the_planner_sends_every_sitl_copter_home():
+    """GCS failsafe: the planner set FS_GCS_ENABLE = 1 before arming; killed mid-search, every
+    copter is in RTL within FS_GCS_TIMEOUT + 2 s of its own time, and lands."""
+    r = run_scenario("sigkill")
+    assert sorted(r) == ["1", "2", "3"]
+    for s, v in r.items():
+        assert v["fs_gcs_enable"] == 1.0, (s, v)
+        assert 0 < v["rtl_after_s"] <= v["fs_gcs_timeout"] + 2.0, (s, v)
+        assert v["alt_end"] < 1.0, (s, v)
+
+
+def test_payloads_that_drop_scans_neither_stall_nor_crash_the_planner(tmp_path):
+    """The payloads lose 70 % of their scans (triggered ones too): the planner asks again a
+    bounded number of times, decides without the scan when none comes, and the mission ends
+    with every copter home and disarmed."""
+    mission_path = ROOT / "missions" / "sitl.yaml"
+    summary = tmp_path / "drop.json"
+    proc = subprocess.run(
+        [sys.executable, "-m", "gcs_planner.cli", "sitl", str(mission_path), "--speedup", "10",
+         "--drop", "0.7", "--json", str(summary)], capture_output=True, text=True, timeout=300,
+        cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert proc.returncode == 0, proc.stderr[-6000:]
+    err = proc.stderr
+    assert "asking for one" in err and "deciding without it" in err
+    assert all(f"UAV {s}: returning -> done" in err for s in (1, 2, 3)), err[-3000:]
+    assert "Traceback" not in err
+    live = json.loads(summary.read_text())
+    assert live["vehicles_lost"] == 0

@@ -27,6 +27,9 @@ examples:
       every vehicle on one shared link (a mesh radio), told apart by system id
   vehicle-sim missions/paper.yaml --out udpin:127.0.0.1:14560 --out udpin:127.0.0.1:14561
       one listening link per vehicle (give --out once per UAV)
+  vehicle-sim missions/sitl.yaml --tcp
+      like SITL: vehicle k listens for TCP clients on 127.0.0.1:5760+10k;
+      gcs-planner run missions/sitl.yaml --connect tcp:127.0.0.1:5760 --connect ...
   vehicle-sim payload missions/sitl.yaml --sysid 1 --autopilot tcp:127.0.0.1:5760 \\
       --gcs udpout:127.0.0.1:14550
       the search payload alone, between a real autopilot (or SITL) and the ground station
@@ -47,6 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
     where = p.add_mutually_exclusive_group()
     where.add_argument("--port-base", type=int, default=14550, metavar="P",
                        help="vehicle k sends to udpout:127.0.0.1:P+k (default 14550)")
+    where.add_argument("--tcp", action="store_true",
+                       help="SITL's layout: vehicle k listens for TCP clients on "
+                            "127.0.0.1:5760+10k (tcp:127.0.0.1:5760 for the first)")
     where.add_argument("--out", action="append", metavar="URL",
                        help="udpout:HOST:PORT or udpin:HOST:PORT; once for one shared link, "
                             "or once per vehicle")
@@ -70,7 +76,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from vehicle_sim.server import Runner, links_for
 
         fleet = Fleet(mission, seed=args.seed)
-        links = links_for(fleet, args.out, args.port_base)
+        from vehicle_sim.server import sitl_tcp_urls
+
+        outs = sitl_tcp_urls(len(fleet.vehicles)) if args.tcp else args.out
+        links = links_for(fleet, outs, args.port_base)
     except (MissionError, SimError) as exc:
         print(f"vehicle-sim: {exc}", file=sys.stderr)
         return 2

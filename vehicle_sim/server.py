@@ -34,7 +34,7 @@ from vehicle_sim import SimError
 from vehicle_sim.autopilot import TICK, SimVehicle
 from vehicle_sim.fleet import OWN_LINK, SHARED_LINK, Fleet
 
-__all__ = ["Endpoint", "Link", "Runner", "links_for", "parse_url"]
+__all__ = ["Endpoint", "Link", "Runner", "TcpLink", "links_for", "parse_url", "sitl_tcp_urls"]
 
 MAX_DATAGRAM = 65535
 MAX_READS_PER_SOCKET = 64
@@ -53,10 +53,12 @@ class Endpoint:
 
 
 def parse_url(url: str) -> Endpoint:
-    """`udpout:HOST:PORT` or `udpin:HOST:PORT` (`udp:` is taken as `udpin:`, as pymavlink)."""
+    """`udpout:HOST:PORT`, `udpin:HOST:PORT` (`udp:` is taken as `udpin:`, as pymavlink) or
+    `tcpin:HOST:PORT` (listen for TCP clients, as SITL's SERIAL0 does)."""
     parts = url.split(":")
-    if len(parts) != 3 or parts[0] not in ("udpout", "udpin", "udp"):
-        raise SimError(f"{url!r}: expected udpout:HOST:PORT or udpin:HOST:PORT")
+    if len(parts) != 3 or parts[0] not in ("udpout", "udpin", "udp", "tcpin"):
+        raise SimError(f"{url!r}: expected udpout:HOST:PORT, udpin:HOST:PORT or "
+                       "tcpin:HOST:PORT")
     kind, host, port_s = parts
     try:
         port = int(port_s)
@@ -140,6 +142,101 @@ class Link:
         self.sock.close()
 
 
+MAX_CLIENT_BACKLOG = 1 << 20  # bytes queued for a TCP client that does not read: then dropped
+
+
+@dataclass
+class TcpLink:
+    """A listening TCP socket, as SITL's SERIAL0 (`tcpin:`): every client that connects gets
+    everything the vehicles send, and what each client sends goes to the vehicles (each
+    client with its own parser, a byte stream). A client that goes away, or stops reading
+    for 1 MiB, is dropped; others may connect at any time."""
+
+    endpoint: Endpoint
+    vehicles: list[SimVehicle]
+    shared: bool
+    sock: socket.socket = field(init=False)
+    clients: dict[int, tuple[socket.socket, bytearray]] = field(init=False, default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        try:
+            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            self.sock.bind((self.endpoint.host, self.endpoint.port))
+            self.sock.listen(4)
+            self.sock.setblocking(False)
+        except OSError:
+            self.sock.close()
+            raise
+
+    @property
+    def local_address(self) -> tuple[str, int]:
+        return self.sock.getsockname()
+
+    def read(self, now: float) -> int:
+        """Accept new clients and deliver what every client sent; how many reads had data."""
+        while True:
+            try:
+                conn, _ = self.sock.accept()
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:
+                break
+            conn.setblocking(False)
+            conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            self.clients[conn.fileno()] = (conn, bytearray())
+        count = 0
+        for fd, (conn, _) in list(self.clients.items()):
+            for _ in range(MAX_READS_PER_SOCKET):
+                try:
+                    data = conn.recv(MAX_DATAGRAM)
+                except (BlockingIOError, InterruptedError):
+                    break
+                except OSError:
+                    data = b""
+                if not data:
+                    self._drop(fd)
+                    break
+                count += 1
+                for v in self.vehicles:
+                    try:
+                        v.receive(data, now, ("tcp", self.endpoint.port, fd))
+                    except Exception:  # a bug, not bad input: report it and keep flying
+                        traceback.print_exc(file=sys.stderr)
+        return count
+
+    def _drop(self, fd: int) -> None:
+        conn, _ = self.clients.pop(fd)
+        conn.close()
+
+    def flush(self) -> int:
+        packets = [p for v in self.vehicles for p in v.outgoing()]
+        for fd, (conn, buf) in list(self.clients.items()):
+            for p in packets:
+                buf += p
+            try:
+                sent = conn.send(buf) if buf else 0
+                del buf[:sent]
+            except (BlockingIOError, InterruptedError):
+                pass
+            except OSError:
+                self._drop(fd)
+                continue
+            if len(buf) > MAX_CLIENT_BACKLOG:
+                self._drop(fd)
+        return len(packets) if self.clients else 0
+
+    def close(self) -> None:
+        for fd in list(self.clients):
+            self._drop(fd)
+        self.sock.close()
+
+
+def sitl_tcp_urls(count: int, host: str = "127.0.0.1") -> list[str]:
+    """SITL's layout: vehicle k listens on tcpin:HOST:5760+10k (its SERIAL0)."""
+    return [f"tcpin:{host}:{5760 + 10 * k}" for k in range(count)]
+
+
 def links_for(fleet: Fleet, outs: list[str] | None, port_base: int) -> list[Link]:
     """The fleet's links: one per vehicle from `port_base`, or as `outs` says."""
     vehicles = list(fleet.vehicles.values())
@@ -161,7 +258,7 @@ def links_for(fleet: Fleet, outs: list[str] | None, port_base: int) -> list[Link
     links: list[Link] = []
     try:
         for ep, vs, shared in pairs:
-            links.append(Link(ep, vs, shared))
+            links.append((TcpLink if ep.kind == "tcpin" else Link)(ep, vs, shared))
     except OSError:
         for link in links:
             link.close()
@@ -203,7 +300,11 @@ class Runner:
         events = self.selector.select(wait)
         now = self.sim_now()
         for key, _ in events:
-            self.datagrams_in += key.data.read(now)
+            if not isinstance(key.data, TcpLink):
+                self.datagrams_in += key.data.read(now)
+        for link in self.links:  # TCP clients are polled (the selector watches the listener)
+            if isinstance(link, TcpLink):
+                self.datagrams_in += link.read(now)
         if now >= self._next_step:
             self.fleet.step(now)
             self._next_step += self.step_s
