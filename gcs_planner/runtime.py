@@ -23,6 +23,7 @@ from gcs_planner.record import MissionRecord
 from gcs_planner.reports import threat_from_report
 from gcs_planner.search import CompletedScan, Outputs, Search, Slot
 from swarm_common.dialect import mavlink, new_codec, reset_parser
+from swarm_common.geo import LatLon
 from swarm_common.grid import Cell, GridFrame
 from swarm_common.mission import METHOD_IDS, Mission
 
@@ -111,8 +112,10 @@ class Runtime:
             v = VehicleLink(sysid=u.sysid, mission=mission, log=log,
                             end_action=mission.planner.end_action)
             self.vehicles[u.sysid] = v
+            launch = None if u.home is None else self.grid.xy_of_latlon(
+                LatLon(u.home.lat, u.home.lon))
             self.search.add(Slot(sysid=u.sysid, agent=agents[u.sysid], link=v, cell=u.cell,
-                                 target=u.cell, home=u.cell))
+                                 target=u.cell, home=u.cell, launch_xy=launch))
             self._parts[u.sysid] = {}
 
     # ------------------------------------------------------------------ links
@@ -268,7 +271,7 @@ class Runtime:
     # ------------------------------------------------------------------ search outputs
     def _fly_to(self, sysid: int, cell: Cell, altitude: float) -> None:
         slot = self.search.slots[sysid]
-        north, east = slot.frame.local_of_cell(cell)
+        north, east = slot.target_local  # the cell's centre (or the launch point) in its frame
         self.vehicles[sysid].fly_to(north, east, -altitude)
 
     def _trigger_scan(self, sysid: int) -> None:

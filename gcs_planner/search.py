@@ -91,6 +91,7 @@ class Slot:
     active: bool = True
     frame: VehicleFrame | None = None
     home: Cell | None = None  # launch cell
+    launch_xy: tuple[float, float] | None = None  # where it stands in it (mission home), if given
     route: list[Cell] = field(default_factory=list)  # way home still to fly, after the search
     altitude: float = 0.0  # of the current target, above launch
     target_local: tuple[float, float] | None = None  # target in its own frame, set on send
@@ -158,10 +159,13 @@ class Search:
     def _send_target(self, s: Slot, now: float) -> None:
         if not s.altitude:
             s.altitude = self.mission.flight.altitude
+        if s.step == 0 and s.launch_xy is not None and s.target == s.home and not s.done:
+            s.target_local = s.frame.local_of_xy(*s.launch_xy)  # the launch scan where it is
+        else:
+            s.target_local = s.frame.local_of_cell(s.target)
         self.out.fly_to(s.sysid, s.target, s.altitude)
         s.sent_at = now
         s.target_ok = False
-        s.target_local = s.frame.local_of_cell(s.target)
         s.sent_distance = s.link.distance_to_local(*s.target_local)
 
     # ------------------------------------------------------------------ the loop

@@ -46,6 +46,7 @@ __all__ = [
     "Event",
     "Flight",
     "Grid",
+    "Home",
     "Mission",
     "MissionError",
     "packaged_missions",
@@ -158,13 +159,26 @@ class Sensor:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Home:
+    """Where a vehicle really stands at launch (geodetic)."""
+
+    lat: float = _req("degrees", _between(-85, 85))
+    lon: float = _req("degrees", _between(-180, 180))
+    alt: float | None = _f(None, "metres AMSL of the ground there; default the origin's")
+
+
+@dataclass(frozen=True, kw_only=True)
 class Uav:
-    """One UAV: its system id, launch cell and initial heading."""
+    """One UAV: its system id, launch cell and initial heading, and where it stands."""
 
     sysid: int = _req("MAVLink system id", _between(1, 250))
     cell: tuple[int, int] = _req("launch cell (i east, j north)")
     heading: float = _f(0.0, "degrees clockwise from north; the first move is within "
                         "theta_max of it", _between(0, 360, open_hi=True))
+    home: Home | None = _f(None, "where the vehicle stands, anywhere inside its launch cell: "
+                           "the launch scan is taken there (after the climb, no flight to the "
+                           "cell centre first) and vehicle-sim / gcs-planner sitl start it "
+                           "there; default the launch cell's centre")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -574,6 +588,15 @@ def _check_mission(m: Mission) -> None:
             raise _Fail(f"uavs[{k}].cell",
                         f"{list(u.cell)} is already taken by uavs[{cells[u.cell]}]")
         cells[u.cell] = k
+        if u.home is not None:
+            from swarm_common.geo import LatLon, latlon_to_ne
+
+            north, east = latlon_to_ne(LatLon(m.origin.lat, m.origin.lon),
+                                       LatLon(u.home.lat, u.home.lon))
+            at = [math.floor(east / g.cell_size), math.floor(north / g.cell_size)]
+            if at != list(u.cell):
+                raise _Fail(f"uavs[{k}].home", f"({u.home.lat:g}, {u.home.lon:g}) lies in cell "
+                            f"{at}, not in the launch cell {list(u.cell)}")
     if not m.uavs:
         raise _Fail("uavs", "must list at least one UAV")
     a = m.acoapf

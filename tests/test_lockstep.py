@@ -132,3 +132,28 @@ def test_coverage_goal_ends_the_search_early_and_everyone_lands(small_mission):
     assert max(steps) < small_mission.steps
     assert 0.5 <= live.summary["coverage"] < 0.7
     assert all(v.state is State.DONE for v in live.runtime.vehicles.values())
+
+
+def test_geodetic_homes_take_the_launch_scan_where_the_vehicle_stands():
+    """uavs[k].home off the cell centre: vehicle-sim starts each vehicle there, the launch
+    scan is taken there after the climb (no flight to the centre first), and the search is
+    the headless one."""
+    from swarm_common.geo import LatLon, latlon_to_ne
+    from swarm_common.mission import load_mission
+    from tests.conftest import MISSIONS
+
+    m = load_mission(MISSIONS / "sitl.yaml")
+    assert all(u.home is not None for u in m.uavs)
+    live = run_lockstep(m, 1)
+    same_decisions(live, simulate(m, 1))
+    for sysid, v in live.fleet.vehicles.items():
+        u = next(u for u in m.uavs if u.sysid == sysid)
+        home = LatLon(u.home.lat, u.home.lon)
+        assert v.launch == LatLon(round(home.lat * 1e7) / 1e7, round(home.lon * 1e7) / 1e7)
+        first = v.scans[0]
+        assert first.cell == u.cell
+        # taken at the launch point, more than a trigger radius from the cell centre
+        centre = live.runtime.grid.latlon_of_cell(u.cell)
+        assert sum(x * x for x in latlon_to_ne(centre, home)) ** 0.5 > m.trigger_radius
+        assert not v.armed
+        assert v.position_ned[0] ** 2 + v.position_ned[1] ** 2 < 2.0 ** 2  # landed at home

@@ -130,3 +130,13 @@ def test_cli_rejects_malformed_mission_with_exit_2(tmp_path, small_dict, command
     assert proc.returncode == 2
     assert f"{path}: truth.threats[0].radius: must be > 0" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_a_home_outside_its_launch_cell_is_refused_naming_the_field(small_dict):
+    small_dict["uavs"][1]["home"] = {"lat": -35.3, "lon": 149.2}
+    with pytest.raises(MissionError, match=r"test.yaml: uavs\[1\].home: .* not in the launch "
+                                           r"cell \[10, 0\]"):
+        build(small_dict)
+    small_dict["uavs"][1]["home"] = {"lat": -35.363262}
+    with pytest.raises(MissionError, match=r"uavs\[1\].home.lon: missing"):
+        build(small_dict)

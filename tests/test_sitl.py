@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from gcs_planner.sitl import find_arducopter, netns_argv
+from gcs_planner.sitl import find_arducopter, launch_home, netns_argv
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "tests" / "sitl_scenarios.py"
@@ -100,16 +100,18 @@ def check_flight(mission, msgs) -> dict:
     home_err = {}
     for s, u in zip(sysids, sorted(mission.uavs, key=lambda u: u.sysid), strict=True):
         _, lat, lon, alt = track[s][-1]
-        home_err[s] = (math.hypot(*latlon_to_ne(grid.latlon_of_cell(u.cell), LatLon(lat, lon))),
-                       alt)
+        hlat, hlon, _, _ = launch_home(mission, u)
+        home_err[s] = (math.hypot(*latlon_to_ne(LatLon(hlat, hlon), LatLon(lat, lon))), alt)
     return {"armed": armed, "decisions": {s: len(d) for s, d in decisions.items()},
             "missed": missed, "threat_entries": entries, "home": home_err,
             "disarmed_at_end": {s: not (hb.base_mode & 128) for s, hb in last_hb.items()}}
 
 
 def test_three_sitl_copters_fly_the_search_through_their_payloads(tmp_path):
-    """`gcs-planner sitl`: three ArduCopter SITL at 10x at different homes, a payload each,
-    the planner over UDP; the tlog shows the whole flight, and coverage is the headless run's."""
+    """`gcs-planner sitl`: three ArduCopter SITL at 10x at their geodetic homes (off their
+    cells' centres), a payload each, the planner over UDP; the tlog shows the whole flight
+    (armed, every decided cell flown within 5 m, home, disarmed, no threat entered), and the
+    coverage is the headless run's."""
     from gcs_planner.headless import simulate
     from swarm_common.mission import load_mission
 
@@ -125,7 +127,10 @@ def test_three_sitl_copters_fly_the_search_through_their_payloads(tmp_path):
     msgs = tlog_messages(tlog)
     homes = {m.get_srcSystem(): (m.latitude, m.longitude) for m in msgs
              if m.get_type() == "HOME_POSITION" and m.latitude}
-    assert sorted(homes) == [1, 2, 3] and len(set(homes.values())) == 3  # three geodetic homes
+    assert sorted(homes) == [1, 2, 3]  # each where its mission home says (uavs[k].home)
+    for u in mission.uavs:
+        lat, lon = homes[u.sysid]
+        assert abs(lat * 1e-7 - u.home.lat) < 2e-7 and abs(lon * 1e-7 - u.home.lon) < 2e-7
     r = check_flight(mission, msgs)
     assert all(r["armed"].values()), r
     assert r["decisions"] == {1: 9, 2: 9, 3: 9}, r  # 8 decisions and the END entry each

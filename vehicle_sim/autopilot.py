@@ -65,7 +65,9 @@ class SimVehicle(MavlinkHandlers):
         # first home: the launch cell's centre, held as ArduPilot holds a Location (1e-7
         # degree integers); the EKF origin is that point too unless the mission says
         # otherwise, so GPS_GLOBAL_ORIGIN is the frame's exact origin
-        centre = grid.latlon_of_cell(uav.cell)
+        # (or the mission's geodetic home of this UAV, inside that cell)
+        centre = (LatLon(uav.home.lat, uav.home.lon) if uav.home is not None
+                  else grid.latlon_of_cell(uav.cell))
         self.launch = LatLon(round(centre.lat * 1e7) / 1e7, round(centre.lon * 1e7) / 1e7)
         self.ground_alt = grid.origin_alt
         if mission.vehicle.ekf_origin == "mission":  # one origin for the fleet
@@ -87,6 +89,8 @@ class SimVehicle(MavlinkHandlers):
         self.telemetry.epoch = boot_time
         self.streams = Streams(0.0)
         self.sensor = SearchSensor(mission, world, sensor_rng(seed, self.sysid))
+        if uav.home is not None:
+            self.sensor.launch_at(uav.cell, *grid.xy_of_latlon(self.launch))
         self.incursions: list[Incursion] = []
         self.scans: list[Scan] = []
         self.bad_packets = 0

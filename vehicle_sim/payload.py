@@ -62,6 +62,10 @@ class Payload:
         self.grid = GridFrame(mission.grid, mission.origin)
         world = World(self.grid, mission.sensor, mission.truth)
         self.sensor = SearchSensor(mission, world, sensor_rng(seed, sysid))
+        uav = next(u for u in mission.uavs if u.sysid == sysid)
+        if uav.home is not None:  # the launch scan where the vehicle stands
+            self.sensor.launch_at(uav.cell, *self.grid.xy_of_latlon(LatLon(uav.home.lat,
+                                                                           uav.home.lon)))
         self.drop = drop
         self._drop_rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xD809,
                                                                        int(sysid)]))

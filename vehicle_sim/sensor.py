@@ -9,6 +9,10 @@ calls `World.scan` once per UAV per step, so it must be exact):
   contains it;
 - a scan of that cell is taken at the tick where the condition becomes true for it (it was
   false for that cell at the previous tick): once per pass over a cell centre;
+- a UAV with a geodetic home (`uavs[k].home`) takes its launch scan where it stands: until
+  it first leaves its launch cell, the condition for that cell holds within
+  `trigger_radius` of the launch point instead of its centre (so the climb at home gives
+  the launch scan, and crossing the centre on the way out gives no second one);
 - MAV_CMD_DO_DIGICAM_CONTROL with param5 = 1 takes a scan of the current cell at once if
   the condition holds now (it leaves the edge state alone);
 - every scan draws from `World.scan(cell, rng, seq)` with the vehicle's one
@@ -74,6 +78,11 @@ class SearchSensor:
             raise MissionError(f"mission {mission.name!r}: truth.threats: more than 256 threats "
                                "do not fit SEARCH_THREAT's uint8 threat_id")
         self._threats = [threat_report(self.grid, t) for t in world.threats]
+        self._launch: tuple[Cell, float, float] | None = None  # until it leaves that cell
+
+    def launch_at(self, cell: Cell, x: float, y: float) -> None:
+        """The vehicle stands at (x, y) in `cell`: its launch scan is taken there."""
+        self._launch = (cell, x, y)
 
     def cell_in_view(self, x: float, y: float, alt: float, flying: bool) -> Cell | None:
         """The cell whose scan condition holds at mission-frame (x, y) and `alt`, if any."""
@@ -82,6 +91,9 @@ class SearchSensor:
         cell = self.grid.cell_of_xy(x, y)
         if cell is None:
             return None
+        if self._launch is not None and cell == self._launch[0]:
+            _, lx, ly = self._launch
+            return cell if math.hypot(x - lx, y - ly) <= self.trigger_radius else None
         cx, cy = self.grid.center_xy(cell)
         if math.hypot(x - cx, y - cy) <= self.trigger_radius:
             return cell
@@ -89,6 +101,8 @@ class SearchSensor:
 
     def tick(self, x: float, y: float, alt: float, flying: bool) -> Cell | None:
         """Advance the edge detector one tick; the cell to scan now, or None."""
+        if flying and self._launch is not None and self.grid.cell_of_xy(x, y) != self._launch[0]:
+            self._launch = None  # left the launch cell: the plain rule from now on
         cell = self.cell_in_view(x, y, alt, flying) if flying else None
         edge = cell is not None and cell != self._last_cell
         self._last_cell = cell

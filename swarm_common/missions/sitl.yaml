@@ -10,10 +10,10 @@ sensor: {radius: 100.0, p_detect: 0.9, p_false: 0.1}
 steps: 8
 case: 2
 
-uavs:
-  - {sysid: 1, cell: [1, 0], heading: 0}
-  - {sysid: 2, cell: [5, 0], heading: 0}
-  - {sysid: 3, cell: [8, 0], heading: 0}
+uavs:                          # each stands somewhere in its launch cell, not at its centre
+  - {sysid: 1, cell: [1, 0], heading: 0, home: {lat: -35.3631362, lon: 149.1659200}}
+  - {sysid: 2, cell: [5, 0], heading: 0, home: {lat: -35.3629476, lon: 149.1683324}}
+  - {sysid: 3, cell: [8, 0], heading: 0, home: {lat: -35.3630734, lon: 149.1700067}}
 
 flight: {altitude: 20.0}
 vehicle: {speed: 10.0, climb_rate: 2.5, descent_rate: 1.5, ekf_ready_s: 30.0,
