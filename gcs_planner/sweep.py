@@ -173,6 +173,7 @@ class SweepAgent(Agent):
         self._pass = 0
         self._pass_up = True
         self._guide_dir = 1
+        self._turns: list[tuple[int, int]] = []  # (lane, row) where this pass turned
 
     # ------------------------------------------------------------------ the area
     def update_roster(self, step: int, alive: Sequence[int]) -> None:
@@ -287,6 +288,13 @@ class SweepAgent(Agent):
             lane = (a, b)[(k + self._pass) % 2]
             pts.append((lane, pos) if axis == 0 else (pos, lane))
             k += step
+        if self._pass % 2 == 1 and self._turns:
+            # where the last pass turned, on the other lane: its legs cross the last pass's
+            # and its turns fall on the gaps the last pass left at the strip's edges
+            turns = [((b if lane == a else a), row) for lane, row in reversed(self._turns)
+                     if (row - here) * step > 0]
+            pts = [(lane, row) if axis == 0 else (row, lane) for lane, row in turns] + pts[-1:]
+        self._turns = []
         self._guide = pts
         self._guide_dir = step
         self._pass += 1
@@ -303,7 +311,8 @@ class SweepAgent(Agent):
                         and (self.cell[along] - self._guide[0][along]) * self._guide_dir
                         >= -1)
                     or (self.cell[along] - self._guide[0][along]) * self._guide_dir > 3):
-                self._guide.pop(0)
+                wp = self._guide.pop(0)
+                self._turns.append((wp[ax], self.cell[along]))
             if self._guide:
                 return self._guide[0]
             if self._pass >= self.sweep.guided_passes:
@@ -314,23 +323,19 @@ class SweepAgent(Agent):
     # ------------------------------------------------------------------ deciding
     def _choose(self, step: int, dirs: list[int], moves: np.ndarray) -> tuple[Rule, int]:
         guide = self._guide_point()
-        if guide is not None:  # the first pass: the zig-zag's next waypoint
+        if guide is not None:  # a zig-zag pass: towards its next waypoint
             return Rule.HEURISTIC, deterministic_choice(
                 np.array([guide[0] - self.cell[0], guide[1] - self.cell[1]], float), moves)
         paths = self._paths
         cover, target, blocked = self._window(step)
         sel = np.flatnonzero(np.isin(paths.first, dirs))
         ok = np.cumprod(~blocked[paths.at[sel]], axis=1).astype(bool)  # (P, h)
+        first = paths.first[sel]
         gain = np.zeros(sel.size)
         for t in range(paths.h):
             g = paths.first_look[t][sel] @ cover + paths.look[t][sel] @ target
             gain += np.where(ok[:, t], g, 0.0)
-        best = np.full(len(dirs), -np.inf)
-        first = paths.first[sel]
-        for n, d in enumerate(dirs):
-            mine = gain[first == d]
-            if mine.size:
-                best[n] = float(mine.max())
+        best = self._best_by_first(gain, first, dirs)
         top = float(best.max())
         threshold = self.sweep.goal_gain * (2.0 if self._route_goal is not None else 1.0)
         if top >= threshold:
@@ -340,6 +345,16 @@ class SweepAgent(Agent):
         if pick is None:
             return Rule.HEURISTIC, self._pick_best(best)
         return Rule.ESCAPE, pick
+
+    @staticmethod
+    def _best_by_first(gain: np.ndarray, first: np.ndarray, dirs: list[int]) -> np.ndarray:
+        """The best path's score for each admissible first move (-inf: none)."""
+        best = np.full(len(dirs), -np.inf)
+        for n, d in enumerate(dirs):
+            mine = gain[first == d]
+            if mine.size:
+                best[n] = float(mine.max())
+        return best
 
     def _pick_best(self, scores: np.ndarray) -> int:
         top = float(scores.max())

@@ -95,3 +95,20 @@ def test_sweep_parameters_are_validated(tmp_path):
     with pytest.raises(MissionError, match=r"m.yaml: sweep.horizon: must be in \[1, 8\]"):
         load_mission(path)
     assert Sweep().horizon == 5
+
+
+def test_a_second_zig_zag_pass_turns_on_the_other_lane_where_the_first_turned(paper_mission):
+    m = dataclasses.replace(paper_mission, sweep=dataclasses.replace(paper_mission.sweep,
+                                                                     guided_passes=2))
+    path = simulate(m, 1, method="sweep").record.vehicles[1].path  # strip [0, 10)
+    top = max(range(len(path)), key=lambda k: path[k][1])
+    up, down = path[:top], path[top:]
+
+    def turns(leg, near):  # rows where the leg reached a lane (within one cell)
+        return {y for x, y in leg if near(x)}
+
+    left, right = (lambda x: x <= 1), (lambda x: x >= 8)
+    for a, b in ((turns(up, left), turns(down, right)), (turns(up, right), turns(down, left))):
+        assert len(a) >= 8 and len(b) >= 8
+        # the pass down turns on one lane where the pass up turned on the other
+        assert sum(any(abs(y - z) <= 2 for z in b) for y in a) >= len(a) - 3
