@@ -328,6 +328,7 @@ class LiveView:
         self._last = -1e9
         self._t0: float | None = None
         self.frames = 0
+        self.calls = 0  # turns on which it took the runtime's state in (frames or not)
         self.broken = False
         self.seconds = 0.0  # time spent here, in the decision loop's thread
 
@@ -348,6 +349,7 @@ class LiveView:
         if summary is None and now - self._last < self.period:
             return
         self._last = now
+        self.calls += 1
         if summary is None and not self.server.pages:
             self.state.update(runtime)
         else:

@@ -57,9 +57,12 @@ def _bytes(values: np.ndarray, lo: float, hi: float) -> str:
 
 def _heading(trail) -> float | None:
     """Direction of the last move along a trail, degrees clockwise from north."""
-    pts = list(trail)
-    x1, y1 = pts[-1] if pts else (0.0, 0.0)
-    for x0, y0 in reversed(pts[:-1]):
+    n = len(trail)
+    if n < 2:
+        return None
+    x1, y1 = trail[-1]
+    for k in range(2, min(n, 8) + 1):  # a deque is cheap to index at its ends only
+        x0, y0 = trail[-k]
         if math.hypot(x1 - x0, y1 - y0) > 1.0:
             return math.degrees(math.atan2(x1 - x0, y1 - y0)) % 360.0
     return None
@@ -167,7 +170,7 @@ class LiveState:
             self._at[sysid] = (x, y)
             trail = self._trails.setdefault(sysid, deque(maxlen=TRAIL))
             if not trail or math.hypot(x - trail[-1][0], y - trail[-1][1]) > 1.0:
-                trail.append((x, y))
+                trail.append([x, y])
                 h = _heading(trail)
                 if h is not None:
                     self._heading[sysid] = h
@@ -193,7 +196,7 @@ class LiveState:
                 "cell": list(slot.cell) if slot else None,
                 "target": (list(slot.target) if slot is not None
                            and (not slot.done or slot.route) else None),
-                "trail": [list(p) for p in self._trails.get(sysid, ())]})
+                "trail": list(self._trails.get(sysid, ()))})  # points are never changed
         rules = Counter()
         for rv in record.vehicles.values():
             rules.update(RULE_NAMES.get(r, str(r)) for r in rv.rules)
