@@ -1,9 +1,10 @@
 """Take the README's screenshot of the browser view during the paper demo.
 
     .venv/bin/python docs/view_screenshot.py [--step 100] [--out docs/view.png]
-        [--spread out/bench.json]
+        [--spread out/bench.json] [--case 2]
 
-Runs `gcs-planner demo missions/paper.yaml --scale 0.1 --speedup 40 --view 127.0.0.1:0`
+Runs `gcs-planner demo missions/paper.yaml --scale 0.1 --speedup 40 --case 2 --view
+127.0.0.1:0` (the paper's rules, Case 2; `--case 0` for the mission's own method)
 (with `--spread` if given), opens the page in Debian's chromium (Playwright, headless),
 shows UAV 1's target-probability map if asked (`--layer 1:tpm`), waits for the step, saves
 the screenshot as a small palette PNG, and stops the demo.
@@ -30,13 +31,16 @@ def main() -> None:
     parser.add_argument("--out", default=str(ROOT / "docs" / "view.png"))
     parser.add_argument("--spread", help="bench JSON of the paper mission")
     parser.add_argument("--layer", default="", help="e.g. 1:tpm or 1:pheromone")
+    parser.add_argument("--case", type=int, default=2, help="the paper's case; 0: the "
+                                                            "mission's own method")
     args = parser.parse_args()
     from playwright.sync_api import sync_playwright
 
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [sys.executable, "-m", "gcs_planner.cli", "demo", "missions/paper.yaml",
                "--scale", "0.1", "--speedup", "40", "--seed", "1", "--out", tmp,
-               "--view", "127.0.0.1:0"] + (["--spread", args.spread] if args.spread else [])
+               "--view", "127.0.0.1:0"] + (["--spread", args.spread] if args.spread else []) \
+            + (["--case", str(args.case)] if args.case else [])
         err = open(Path(tmp) / "demo.err", "w+")
         demo = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=err, text=True)
         try:

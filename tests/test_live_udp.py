@@ -69,8 +69,9 @@ def test_ctrl_c_sends_every_flying_vehicle_home_and_closes_the_log(quick_mission
         deadline = time.time() + 120
         while time.time() < deadline:
             time.sleep(0.5)
-            if tlog.exists() and any(m.rule == 0 or m.rule == 1 for _, m in
-                                     read_log(tlog).journal[:1]):
+            # the log is created before its first packet: an empty one is not read yet
+            if tlog.exists() and tlog.stat().st_size and any(
+                    m.rule == 0 or m.rule == 1 for _, m in read_log(tlog).journal[:1]):
                 break
         planner.send_signal(signal.SIGINT)
         out, err = planner.communicate(timeout=60)

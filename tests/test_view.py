@@ -74,13 +74,16 @@ def test_spread_of_bench_names_the_file(small_mission):
     curves = [[0.1, 0.2, 0.3], [0.1, 0.4, 0.5]]
     data = {"mission": "small", "rows": [{"method": "ACOAPF Case 2", "coverage_curve": c}
                                          for c in curves]}
-    spread = spread_of_bench(data, small_mission)
+    acoapf = dataclasses.replace(small_mission, method="acoapf", case=2)
+    spread = spread_of_bench(data, acoapf)
     assert spread["mean"] == [0.1, 0.3, 0.4] and spread["runs"] == 2
     assert spread["sd"][1] == pytest.approx(np.std([0.2, 0.4], ddof=1), abs=1e-5)
     with pytest.raises(ValueError, match="b.json: mission: 'paper'"):
-        spread_of_bench({**data, "mission": "paper"}, small_mission, "b.json")
+        spread_of_bench({**data, "mission": "paper"}, acoapf, "b.json")
     with pytest.raises(ValueError, match="b.json: rows"):
-        spread_of_bench({"mission": "small"}, small_mission, "b.json")
+        spread_of_bench({"mission": "small"}, acoapf, "b.json")
+    assert spread_of_bench(data, dataclasses.replace(acoapf, case=1)) is None
+    assert spread_of_bench(data, dataclasses.replace(acoapf, method="lawnmower")) is None
 
 
 @pytest.fixture(scope="module")

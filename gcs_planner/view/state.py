@@ -12,7 +12,8 @@ Two sources give frames of one shape, so one page draws both:
   `replay.Timeline`), from the log alone.
 
 Every frame is whole (a page that connects late, or that missed frames, has everything).
-Fields: `kind` (live or replay), `mission` (name, cols, rows, cell_size, steps, case, uavs),
+Fields: `kind` (live or replay), `mission` (name, cols, rows, cell_size, steps, case, method,
+uavs),
 `t` (seconds since the start, the planner's clock), `clock` (the planner's clock itself, as
 the tlog stamps packets), `span` (replay: the log's length),
 `step`, `coverage` (fraction, Eq. 2), `curve` (coverage after each step so far), `spread`
@@ -80,25 +81,32 @@ def _scored(cells, targets: set | None) -> list:
 
 
 def _mission_info(name: str, cols: int, rows: int, cell_size: float, steps: int, case: int,
-                  uavs) -> dict:
+                  uavs, method: str) -> dict:
     return {"name": name, "cols": cols, "rows": rows, "cell_size": cell_size, "steps": steps,
-            "case": case, "uavs": sorted(int(u) for u in uavs)}
+            "case": case, "method": method, "uavs": sorted(int(u) for u in uavs)}
+
+
+# the row labels `gcs-planner bench` gives each search method
+_BENCH_LABELS = {"lawnmower": "Lawnmower", "random": "Random walk"}
 
 
 def spread_of_bench(data: dict, mission: Mission, source: str = "bench JSON") -> dict | None:
     """The headless spread of coverage per step from `gcs-planner bench --json` output.
 
-    Raises ValueError (naming `source`) when the runs are of another mission; returns None
-    when none of the runs is the mission's case.
+    The runs of the method the mission flies (for the paper's rules, of its case). Raises
+    ValueError (naming `source`) when the runs are of another mission; returns None when
+    none of the runs is of that method.
     """
     if not isinstance(data, dict) or not isinstance(data.get("rows"), list):
         raise ValueError(f"{source}: rows: missing (not a `gcs-planner bench --json` file)")
     if data.get("mission") != mission.name:
         raise ValueError(f"{source}: mission: {data.get('mission')!r} is not the mission "
                          f"flown ({mission.name!r})")
-    label = f"ACOAPF Case {mission.case}"
-    curves = [r["coverage_curve"] for r in data["rows"]
-              if isinstance(r, dict) and r.get("method") == label and r.get("coverage_curve")]
+    label = _BENCH_LABELS.get(mission.method, mission.method)
+    if mission.method == "acoapf":
+        label = f"ACOAPF Case {mission.case}"
+    curves = [r["coverage_curve"] for r in data["rows"] if isinstance(r, dict)
+              and str(r.get("method", "")).lower() == label.lower() and r.get("coverage_curve")]
     if not curves:
         return None
     n = min(len(c) for c in curves)
@@ -152,7 +160,7 @@ class LiveState:
         self._at: dict[int, tuple[float, float]] = {}
         self._info = _mission_info(mission.name, mission.grid.cols, mission.grid.rows,
                                    mission.grid.cell_size, mission.steps, mission.case,
-                                   [u.sysid for u in mission.uavs])
+                                   [u.sysid for u in mission.uavs], mission.method)
 
     def update(self, runtime) -> None:
         """Take in what changed since the last call: new scans, each vehicle's position."""
@@ -251,7 +259,8 @@ class ReplayState:
         truth = mission.truth if mission is not None else None
         self._targets = _target_cells(truth, h.cell_size)
         sysids = sorted(set(record.vehicles) | set(tl.tracks))
-        self._info = _mission_info(h.name, h.cols, h.rows, h.cell_size, h.steps, h.case, sysids)
+        self._info = _mission_info(h.name, h.cols, h.rows, h.cell_size, h.steps, h.case, sysids,
+                                   getattr(h, "method", "acoapf"))
         # the steps in log order: (t, sysid, step, cell, radius, to, rule)
         entries = []
         if tl.journal:

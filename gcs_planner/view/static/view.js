@@ -229,7 +229,9 @@ function draw(f) {
     view.mission = f.mission;
     setupStage(f.mission);
   }
-  $("title").textContent = f.mission.name;
+  const m = f.mission;
+  $("title").textContent = `${m.name} · ` +
+    (m.method === "acoapf" ? `ACOAPF case ${m.case}` : m.method);
   const kind = $("kind");
   kind.textContent = f.kind === "live" ? (f.final ? "live: over" : "live") : "replay";
   kind.className = "badge " + f.kind;
