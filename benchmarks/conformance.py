@@ -134,8 +134,8 @@ def script(url: str) -> dict:
         g.pump()
     r["boot_types"] = sorted(g.types)
     ml = g.c.mav
-    # the vehicle's clock (time_boot_ms) for every wait below: SYSTEM_TIME at 5 Hz where it
-    # is sent (SITL; vehicle-sim answers DENIED and has GLOBAL_POSITION_INT from boot)
+    # the vehicle's clock (time_boot_ms) for every wait below: SYSTEM_TIME at 5 Hz (SITL
+    # sends nothing with a time before it is asked)
     g.cmd(511, 2, 2e5)
     wall_end = time.monotonic() + 5.0
     while g.ms == 0 and time.monotonic() < wall_end:
