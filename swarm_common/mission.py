@@ -207,6 +207,9 @@ class VehicleModel:
                          "zero) is: 'launch', its own launch point as after a normal boot, or "
                          "'mission', the mission origin for every vehicle (as if set with "
                          "SET_GPS_GLOBAL_ORIGIN)", _one_of("launch", "mission"))
+    arm_ready_s: float | None = _f(None, "seconds after boot before the pre-arm checks pass "
+                                   "(ArduCopter SITL: ~43 s, its EKF origin at ~20 s); "
+                                   "default ekf_ready_s", _ge(0))
     land_speed: float = _f(0.5, "m/s descent for the last LAND_ALT_LOW (10 m) of a landing "
                            "(LAND_SPEED 50 cm/s, ArduCopter's default)", _between(0.3, 2))
 

@@ -225,3 +225,18 @@ def test_a_vehicle_that_never_answers_params_is_not_armed(small_mission):
     v.ready(0.0)
     run(v, 0.0, 60.0)
     assert not v.armed and link.state is State.FAILED
+
+
+def test_a_vehicle_reporting_its_prearm_checks_is_armed_only_once_they_pass(small_mission):
+    """ArduCopter's EKF can report a good position ~20 s before its pre-arm checks pass
+    (SITL, docs/conformance.md): the SYS_STATUS pre-arm bit decides when it is there."""
+    v, link, lines = make(small_mission)
+    v.heartbeat(0.0)
+    v.ready(0.0)  # good EKF flags
+    bit = ML.MAV_SYS_STATUS_PREARM_CHECK
+    v.feed(ML.MAVLink_sys_status_message(bit, bit, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0), 0.0)
+    run(v, 0.0, 30.0)
+    assert not v.armed and link.state is State.WAIT_READY
+    v.feed(ML.MAVLink_sys_status_message(bit, bit, bit, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0), 30.0)
+    run(v, 30.0, 10.0)
+    assert v.armed

@@ -80,7 +80,8 @@ class SimVehicle(MavlinkHandlers):
         # the vehicle's own clock is time since boot (as on an autopilot): a fleet that
         # starts at 1.8e9 s behaves exactly like one that starts at 0
         self.vehicle = Vehicle(self.params, boot_time=0.0,
-                               ekf_ready_s=mission.vehicle.ekf_ready_s, heading_deg=uav.heading)
+                               ekf_ready_s=mission.vehicle.ekf_ready_s, heading_deg=uav.heading,
+                               arm_ready_s=mission.vehicle.arm_ready_s)
         self.boot_time = boot_time
         self.codec = new_codec(self.sysid, COMPID)
         self.vehicle.place(*latlon_to_ne(self.origin, self.launch))

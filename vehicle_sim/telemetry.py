@@ -193,7 +193,7 @@ class Telemetry:
             health &= ~(m.MAV_SYS_STATUS_SENSOR_GPS | m.MAV_SYS_STATUS_PREARM_CHECK)
         if not v.attitude_ok(t):
             health &= ~m.MAV_SYS_STATUS_AHRS
-        if v.failsafe_gcs:
+        if v.failsafe_gcs or not v.prearm_ok(t):
             health &= ~m.MAV_SYS_STATUS_PREARM_CHECK
         current = 1500 if v.flying else 50  # cA
         return self.codec.sys_status_encode(present, present, health, 150, 12600, current, 100,

@@ -71,13 +71,15 @@ class Vehicle:
     """Flight state of one vehicle. Positions are local NED metres from the EKF origin."""
 
     def __init__(self, params: ParamStore, *, boot_time: float, ekf_ready_s: float,
-                 heading_deg: float = 0.0):
+                 heading_deg: float = 0.0, arm_ready_s: float | None = None):
         self.params = params
         self.body = Body()
         self.body.yaw = math.radians(heading_deg)
         self.boot_time = boot_time
         self.ekf_ready_s = ekf_ready_s
         self.attitude_s = min(1.0, ekf_ready_s)
+        # SITL passes its pre-arm checks ~20 s after its EKF origin: an option for its timings
+        self.arm_ready_s = max(ekf_ready_s, arm_ready_s if arm_ready_s is not None else 0.0)
         self.mode = Mode.STABILIZE
         self.armed = False
         self.landed = True            # ArduCopter's ap.land_complete
@@ -117,6 +119,9 @@ class Vehicle:
 
     def position_ok(self, t: float) -> bool:
         return t - self.boot_time >= self.ekf_ready_s
+
+    def prearm_ok(self, t: float) -> bool:
+        return t - self.boot_time >= self.arm_ready_s
 
     @property
     def flying(self) -> bool:
@@ -251,6 +256,9 @@ class Vehicle:
             return False
         if needs_position and not self.position_ok(t):
             self._say(CRITICAL, "PreArm: AHRS: waiting for home")
+            return False
+        if not force and not self.prearm_ok(t):
+            self._say(CRITICAL, "PreArm: Need Position Estimate")  # SITL's words then
             return False
         if not force:
             # ARMING_CHECK 0 leaves only the mandatory checks and the mode's say

@@ -12,8 +12,9 @@ take. ArduCopter's documented behaviour drives the conditions:
                for (REQUEST_MESSAGE GPS_GLOBAL_ORIGIN) until it comes; done once position
                and origin are known
   GUIDED       DO_SET_MODE(custom, 4); done when the heartbeat shows GUIDED
-  WAIT_READY   done when the vehicle reports it can arm (SYS_STATUS pre-arm bit healthy, or
-               EKF_STATUS_REPORT with a good absolute horizontal position)
+  WAIT_READY   done when the vehicle reports it can arm (SYS_STATUS pre-arm bit healthy;
+               only a vehicle that does not report that bit: EKF_STATUS_REPORT with a good
+               absolute horizontal position)
   FAILSAFE     (`planner.gcs_failsafe`, default on) FS_GCS_ENABLE read with
                PARAM_REQUEST_READ and, if 0 (ArduCopter's default: off), set to 1 (RTL) with
                PARAM_SET until PARAM_VALUE shows it; FS_GCS_TIMEOUT raised to `gcs_timeout_s`
@@ -193,6 +194,7 @@ class VehicleLink:
     origin: LatLon | None = None
     ekf_flags: int = 0
     prearm_ok: bool = False
+    prearm_reported: bool = False  # SYS_STATUS carries the PREARM_CHECK bit
     landed_state: int | None = None
     last_text: str = ""
     target_echo: tuple[float, float, float] | None = None
@@ -226,8 +228,10 @@ class VehicleLink:
 
     @property
     def ready_to_arm(self) -> bool:
+        if self.prearm_reported:  # the vehicle's own pre-arm verdict (ArduPilot sends it)
+            return self.prearm_ok
         good = ML.EKF_POS_HORIZ_ABS | ML.EKF_PRED_POS_HORIZ_ABS
-        return self.prearm_ok or (self.ekf_flags & good) == good
+        return (self.ekf_flags & good) == good
 
     @property
     def failsafe_set(self) -> bool:
@@ -503,8 +507,8 @@ class VehicleLink:
 
     def _on_sys_status(self, msg) -> None:
         bit = ML.MAV_SYS_STATUS_PREARM_CHECK
-        self.prearm_ok = bool(msg.onboard_control_sensors_present & bit
-                              and msg.onboard_control_sensors_health & bit)
+        self.prearm_reported = bool(msg.onboard_control_sensors_present & bit)
+        self.prearm_ok = bool(self.prearm_reported and msg.onboard_control_sensors_health & bit)
 
     def _on_ext_state(self, msg) -> None:
         self.landed_state = msg.landed_state
