@@ -162,6 +162,8 @@ class SweepAgent(Agent):
         self._strips = {s: (int(round(k * lines / n)), int(round((k + 1) * lines / n)))
                         for k, s in enumerate(self._order)}
         self._region_w: np.ndarray | None = None
+        self._helping = False
+        self._helping_w = np.ones((config.cols, config.rows), dtype=np.float32)
         self._l_prior = math.log(params.target_density / (1.0 - params.target_density))
         self._blocked: np.ndarray | None = None
         self._blocked_for = -1
@@ -192,17 +194,24 @@ class SweepAgent(Agent):
         """This UAV's strip, [lo, hi) columns (or rows, when the UAVs launch in a column)."""
         return self._strips[self.sysid]
 
+    def _strip_slice(self) -> tuple[slice, slice]:
+        lo, hi = self._strips[self.sysid]
+        return (slice(lo, hi), slice(None)) if self._axis == 0 else (slice(None), slice(lo, hi))
+
+    def _strip_done(self) -> bool:
+        """No cell of this UAV's strip is left unsearched outside the threats' margins."""
+        sl = self._strip_slice()
+        return not bool(np.any(~self.searched.mask[sl] & ~self._blocked_map()[sl]))
+
     def _region(self) -> np.ndarray:
+        """Weight of looks per cell: 1 in the UAV's own strip, `outside_weight` elsewhere;
+        1 everywhere once its strip is done, so it helps where ground is left."""
         if self._region_w is None:
             w = np.full((self.config.cols, self.config.rows), self.sweep.outside_weight,
                         dtype=np.float32)
-            lo, hi = self._strips[self.sysid]
-            if self._axis == 0:
-                w[lo:hi, :] = 1.0
-            else:
-                w[:, lo:hi] = 1.0
+            w[self._strip_slice()] = 1.0
             self._region_w = w
-        return self._region_w
+        return self._helping_w if self._helping else self._region_w
 
     def _blocked_map(self) -> np.ndarray:
         """Cells whose centre lies inside a known threat's margin (radius + d_0)."""
@@ -323,9 +332,17 @@ class SweepAgent(Agent):
     # ------------------------------------------------------------------ deciding
     def _choose(self, step: int, dirs: list[int], moves: np.ndarray) -> tuple[Rule, int]:
         guide = self._guide_point()
+        self._helping = guide is None and self._strip_done()
         if guide is not None:  # a zig-zag pass: towards its next waypoint
-            return Rule.HEURISTIC, deterministic_choice(
-                np.array([guide[0] - self.cell[0], guide[1] - self.cell[1]], float), moves)
+            if self._line_clear(self.cell, guide):
+                return Rule.HEURISTIC, deterministic_choice(
+                    np.array([guide[0] - self.cell[0], guide[1] - self.cell[1]], float), moves)
+            route = self._route_from(guide)  # a known threat in the way: around it
+            if np.isfinite(route[self.cell]):
+                pick = self._downhill(route, dirs)
+                if pick is not None:
+                    return Rule.HEURISTIC, pick
+            self._guide.pop(0)  # a waypoint cut off by threats is left out
         paths = self._paths
         cover, target, blocked = self._window(step)
         sel = np.flatnonzero(np.isin(paths.first, dirs))
@@ -401,14 +418,29 @@ class SweepAgent(Agent):
             self._route_goal = None
             return None
         self._route_goal = goal
+        return self._downhill(route, dirs)
+
+    def _downhill(self, route: np.ndarray, dirs: list[int]) -> int | None:
+        """The admissible move (index into dirs) that most shortens the route; among equals
+        the least turn (dirs list straight ahead first)."""
         ci, cj = self.cell
         c = self.config
         best, pick = math.inf, None
-        for n, d in enumerate(dirs):  # straight ahead first, then by turn
+        for n, d in enumerate(dirs):
             qi, qj = ci + DIRECTIONS[d][0], cj + DIRECTIONS[d][1]
             if 0 <= qi < c.cols and 0 <= qj < c.rows and route[qi, qj] < best:
                 best, pick = float(route[qi, qj]), n
         return pick
+
+    def _line_clear(self, a: Cell, b: Cell) -> bool:
+        """No cell inside a known threat's margin on the straight line between two cells."""
+        if not self.threats:
+            return True
+        n = int(2 * max(abs(b[0] - a[0]), abs(b[1] - a[1]))) + 1
+        t = np.linspace(0.0, 1.0, n + 1)
+        i = np.floor(a[0] + 0.5 + t * (b[0] - a[0])).astype(np.int64)
+        j = np.floor(a[1] + 0.5 + t * (b[1] - a[1])).astype(np.int64)
+        return not bool(self._blocked_map()[i, j].any())
 
     def _route_from(self, goal: Cell) -> np.ndarray:
         """8-connected step counts to `goal` over cells clear of known threats (inf: none),

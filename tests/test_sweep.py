@@ -112,3 +112,26 @@ def test_a_second_zig_zag_pass_turns_on_the_other_lane_where_the_first_turned(pa
         assert len(a) >= 8 and len(b) >= 8
         # the pass down turns on one lane where the pass up turned on the other
         assert sum(any(abs(y - z) <= 2 for z in b) for y in a) >= len(a) - 3
+
+
+def test_a_zig_zag_leg_blocked_by_a_threat_goes_around_it():
+    from swarm_common.mission import mission_from_dict
+
+    # one UAV, a wall of threats across the area with a gap at its east end
+    m = mission_from_dict({
+        "grid": {"cols": 30, "rows": 40, "cell_size": 100.0},
+        "sensor": {"radius": 200.0, "p_detect": 0.9, "p_false": 0.1},
+        "uavs": [{"sysid": 1, "cell": [2, 0], "heading": 0}],
+        "steps": 120,
+        "acoapf": {"d_0": 50.0, "d_m": 300.0, "d_t": 200.0, "d_min": 50.0},
+        "truth": {"threats": [{"x": 300.0 + 500.0 * k, "y": 1500.0, "radius": 300.0}
+                              for k in range(5)]},
+    }, "wall")
+    s = simulate(m, 1).summary
+    path = s["paths"]["1"] if "1" in s["paths"] else s["paths"][1]
+    assert s["threat_incursions"] == 0
+    assert max(y for _, y in path) >= 30  # it found the way past the wall
+    # routed round it, rather than sliding along the wall until the turn limit gives way
+    # (3 turns beyond the limit when heading straight for each waypoint)
+    assert s["turns_beyond_limit"] == 0
+    assert s["coverage"] > 0.4
