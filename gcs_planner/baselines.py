@@ -7,18 +7,21 @@ UAVs, turn limit); only the choice among admissible moves differs.
 - `Lawnmower`: the area is cut into one vertical strip per UAV; each UAV sweeps its strip in
   lanes 2R apart (up one lane, across, down the next), detouring around threats once seen
   by the filter and skipping lane points inside them.
-- `LaneLawnmower` (`lawnmower-lanes`): the same strips and lanes, but the route is every cell
-  of every lane (a boustrophedon per strip). Lane cells inside a known threat's margin are
-  skipped; when the way to the next lane cell is blocked, the UAV flies a threat-free route
-  (`gcs_planner.homing.safe_route`) to it and takes up its lane again there.
+- `LaneLawnmower` (`lawnmower-lanes`): the same strips and lanes, but it flies every cell of
+  every lane of its strip in boustrophedon order; lane cells inside a known threat's margin
+  are dropped, and when a threat lies between the UAV and its next lane cell it flies the
+  threat-free way there (`gcs_planner.homing.safe_route`) and takes up its lane again. Only
+  when that way is much longer than the crow flies (a wall of threats) does it fly the
+  nearest lane cell left instead, along its lane, and come back for the rest later.
 - `ReplanLawnmower` (`lawnmower-replan`): a `LaneLawnmower` that, when a UAV drops out of the
-  search (`Agent.update_roster`), re-divides the work still to do among the survivors. To stay
-  decentralised and consistent without any exchange beyond the roster, every survivor computes
-  the same division from what all of them know: the plan (every strip's lane route) and each
-  UAV's nominal progress along it (one lane cell per step once it reached its first lane).
-  The lane cells still to fly, in west-to-east lane order, are cut into equal shares, one per
-  survivor in strip order; each survivor sweeps its share as a boustrophedon, skipping lane
-  cells its own map shows searched already.
+  search (`Agent.update_roster`), hands the lost UAV's lane cells still to fly to its nearest
+  survivors (the western half to the nearest survivor west of it, the rest to the nearest
+  east; all to one if it has neighbours on one side only). To stay decentralised and
+  consistent without any message beyond the roster, every survivor computes the same
+  division from what all of them know: the plan (every strip's lane route) and each UAV's
+  nominal progress along it (one lane cell per step once it reached its first lane). A
+  survivor flies its own cells first and the taken-over ones after (skipping those its map
+  shows searched), so it never does worse than the lane-keeping lawnmower.
 - `RandomWalk`: a uniformly random admissible move each step (turn-limited by the filter).
 """
 
@@ -99,36 +102,21 @@ def lane_route(config: AgentConfig, strip: int, strips: int) -> list[Cell]:
     return route
 
 
-def _sweep(segments: list[tuple[int, int, int]], start: Cell) -> list[Cell]:
-    """A boustrophedon over lane segments (x, y_lo, y_hi), from the end nearest `start`."""
-    if not segments:
-        return []
-    if abs(segments[-1][0] - start[0]) < abs(segments[0][0] - start[0]):
-        segments = segments[::-1]
-    route: list[Cell] = []
-    y = start[1]
-    for x, lo, hi in segments:
-        ys = range(lo, hi + 1) if abs(lo - y) <= abs(hi - y) else range(hi, lo - 1, -1)
-        route.extend((x, v) for v in ys)
-        y = route[-1][1]
-    return route
-
-
 class LaneLawnmower(Agent):
-    """Boustrophedon over every lane cell of its strip; back to the lane after a detour."""
+    """Every lane cell of its strip, lane by lane; back to a lane after each detour."""
 
     def __init__(self, config: AgentConfig, sysid: int, cell: Cell, heading_deg: float,
                  rng: np.random.Generator, *, strip: int, strips: int):
         super().__init__(config, sysid, cell, heading_deg, rng)
         self.strip, self.strips = strip, strips
-        self._set_route(lane_route(config, strip, strips))
+        self.route = lane_route(config, strip, strips)
+        self.todo: set[Cell] = set(self.route)  # lane cells still to fly
+        self._next = 0  # first cell of `route` that may still be in `todo`
+        self.extra: set[Cell] = set()  # taken over from lost UAVs: flown once todo is done
+        self.lane_goal: Cell | None = None
+        self._dir = 0  # along the goal's lane: +1 north, -1 south
         self._detour: list[Cell] = []
         self._detour_key: tuple | None = None
-
-    def _set_route(self, route: list[Cell]) -> None:
-        self.route = route
-        self.leg = 0
-        self._index = {c: n for n, c in enumerate(route)}
 
     def _blocked_point(self, cell: Cell) -> bool:
         p = (cell[0] + 0.5, cell[1] + 0.5)
@@ -146,37 +134,89 @@ class LaneLawnmower(Agent):
                 return False
         return True
 
-    def _skip(self, cell: Cell) -> bool:
-        """Lane cells not worth flying to: inside a threat's margin."""
-        return self._blocked_point(cell)
+    def _route(self, goal: Cell) -> list[Cell]:
+        c = self.config
+        return safe_route(self.cell, goal, self.threats.values(), cols=c.cols, rows=c.rows,
+                          cell_size=c.cell_size, margin=c.params.d_0)
 
-    def _goal(self) -> Cell | None:
-        here = self._index.get(self.cell)
-        if here is not None and here >= self.leg:  # on the lane (maybe further along)
-            self.leg = here + 1
-        while self.leg < len(self.route) and (self.route[self.leg] == self.cell
-                                              or self._skip(self.route[self.leg])):
-            self.leg += 1
-        if self.leg >= len(self.route):
-            return None
-        return self.route[self.leg]
+    def _cost(self, goal: Cell) -> float:
+        """Length of the threat-free way to `goal`, in cells."""
+        if self._clear(self.cell, goal):
+            return math.dist(self.cell, goal)
+        points = [self.cell] + self._route(goal)
+        return sum(math.dist(a, b) for a, b in zip(points, points[1:], strict=False))
+
+    def _tidy(self, cells: set[Cell]) -> None:
+        """Drop what is flown (within a cell of the UAV) or cannot be flown (in a margin)."""
+        ci, cj = self.cell
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                cells.discard((ci + di, cj + dj))
+        if self.threats:
+            for c in [c for c in cells if self._blocked_point(c)]:
+                cells.discard(c)
+
+    def _pick(self, cells: set[Cell]) -> Cell:
+        """The lane cell to head for next: the nearest by threat-free way (of the few nearest
+        as the crow flies), then along its lane towards the nearer end of what is left."""
+        ci, cj = self.cell
+        near = sorted(cells, key=lambda c: ((c[0] - ci) ** 2 + (c[1] - cj) ** 2, c))[:8]
+        best, best_cost = near[0], math.inf
+        for c in near:
+            if math.dist(self.cell, c) >= best_cost:
+                break
+            cost = self._cost(c)
+            if cost < best_cost - 1e-9:
+                best, best_cost = c, cost
+        x, y = best
+        up = down = 0
+        while (x, y + up + 1) in cells:
+            up += 1
+        while (x, y - down - 1) in cells:
+            down += 1
+        self._dir = 0 if up == down == 0 else (1 if (up and (not down or up <= down)) else -1)
+        return best
+
+    def _next_goal(self) -> Cell:
+        cells = self.todo if self.todo else self.extra
+        if self.lane_goal is not None and self.lane_goal in cells:
+            return self.lane_goal
+        if self.lane_goal is not None and self._dir:
+            ahead = (self.lane_goal[0], self.lane_goal[1] + self._dir)
+            if ahead in cells:
+                return ahead
+        if not cells:  # everything flown: sweep the strip again
+            self.todo = set(self.route)
+            self._tidy(self.todo)
+            self._next = 0
+            cells = self.todo or {self.route[0]}
+        if cells is self.todo:
+            # the next lane cell in boustrophedon order, unless a threat makes the way there
+            # much longer than the crow flies (a wall): then the nearest one left instead
+            while self._next < len(self.route) and self.route[self._next] not in self.todo:
+                self._next += 1
+            if self._next < len(self.route):
+                nxt = self.route[self._next]
+                if self._clear(self.cell, nxt) or (
+                        self._cost(nxt) <= 1.5 * math.dist(self.cell, nxt) + 6.0):
+                    after = self.route[self._next + 1] if self._next + 1 < len(self.route) \
+                        else nxt
+                    self._dir = (after[1] > nxt[1]) - (after[1] < nxt[1]) \
+                        if after[0] == nxt[0] else 0
+                    return nxt
+        return self._pick(cells)
 
     def _choose(self, step: int, dirs: list[int], moves: np.ndarray) -> tuple[Rule, int]:
-        goal = self._goal()
-        if goal is None:  # strip done: sweep it again
-            self.leg = 0
-            goal = self._goal() or self.route[0]
+        self._tidy(self.todo)
+        self._tidy(self.extra)
+        self.lane_goal = goal = self._next_goal()
         aim = goal
         if not self._clear(self.cell, goal):  # threat in the way: a threat-free detour
             key = (goal, len(self.threats))
             if key != self._detour_key:
-                c = self.config
-                self._detour = safe_route(self.cell, goal, self.threats.values(), cols=c.cols,
-                                          rows=c.rows, cell_size=c.cell_size,
-                                          margin=c.params.d_0)
+                self._detour = self._route(goal)
                 self._detour_key = key
-            while self._detour and (self._detour[0] == self.cell
-                                    or math.dist(self._detour[0], self.cell) < 1.0):
+            while self._detour and math.dist(self._detour[0], self.cell) < 1.0:
                 self._detour.pop(0)
             if self._detour:
                 aim = self._detour[0]
@@ -185,61 +225,51 @@ class LaneLawnmower(Agent):
 
 
 class ReplanLawnmower(LaneLawnmower):
-    """A `LaneLawnmower` that re-divides the work left among the survivors of a loss."""
+    """A `LaneLawnmower` that takes over lane cells of lost neighbours once its own are flown."""
 
     def __init__(self, config: AgentConfig, sysid: int, cell: Cell, heading_deg: float,
                  rng: np.random.Generator, *, strip: int, strips: int,
                  launches: dict[int, tuple[int, Cell]]):
         super().__init__(config, sysid, cell, heading_deg, rng, strip=strip, strips=strips)
-        # the plan every survivor can model: per UAV (its route, step it began, where from)
-        self.order = {s: k for k, s in enumerate(sorted(launches, key=lambda s: launches[s]))}
-        self.plans: dict[int, tuple[list[Cell], int, Cell]] = {
-            s: (lane_route(config, strip_s, strips), 0, launch)
-            for s, (strip_s, launch) in launches.items()}
+        self.launches = dict(launches)  # every UAV's (strip, launch cell): the shared plan
         self.roster: tuple[int, ...] = tuple(sorted(launches))
+        self.orphans: dict[int, set[Cell]] = {s: set() for s in launches}  # by who took them
         self.replans = 0
 
-    def _skip(self, cell: Cell) -> bool:
-        return self._blocked_point(cell) or (self.replans > 0 and bool(self.searched.mask[cell]))
-
-    def _nominal(self, sysid: int, step: int) -> tuple[list[Cell], Cell]:
-        """(lane cells left, where it is) for UAV `sysid` at `step`, flying its plan at one
-        lane cell per step once it reached the first."""
-        route, begun, start = self.plans[sysid]
-        if not route:
-            return [], start
-        reach = max(abs(route[0][0] - start[0]), abs(route[0][1] - start[1]))
-        done = min(max(0, step - begun - reach), len(route))
-        return route[done:], (route[done - 1] if done else start)
+    def _left_of(self, sysid: int, step: int) -> set[Cell]:
+        """Lane cells UAV `sysid` has nominally not flown by `step`: its own route at one lane
+        cell per step once it reached the first, and everything it took over."""
+        strip, launch = self.launches[sysid]
+        route = lane_route(self.config, strip, self.strips)
+        left = set(self.orphans[sysid])
+        if route:
+            reach = max(abs(route[0][0] - launch[0]), abs(route[0][1] - launch[1]))
+            left |= set(route[min(max(0, step - reach), len(route)):])
+        return left
 
     def update_roster(self, step: int, alive: Sequence[int]) -> None:
         alive = tuple(sorted(alive))
         if not (set(alive) < set(self.roster)) or self.sysid not in alive:
             return
+        lost = sorted(set(self.roster) - set(alive), key=lambda s: self.launches[s][0])
         self.roster = alive
         self.replans += 1
-        left: dict[int, set[int]] = {}
-        where: dict[int, Cell] = {}
-        for s in sorted(self.plans):
-            cells, where[s] = self._nominal(s, step)
-            for x, y in cells:
-                left.setdefault(x, set()).add(y)
-        cells = [(x, y) for x in sorted(left) for y in sorted(left[x])]
-        order = sorted(alive, key=lambda s: self.order[s])
-        m = len(order)
-        plans: dict[int, tuple[list[Cell], int, Cell]] = {}
-        for k, s in enumerate(order):
-            share = cells[round(k * len(cells) / m): round((k + 1) * len(cells) / m)]
-            segments: list[tuple[int, int, int]] = []
-            for x, y in share:
-                if segments and segments[-1][0] == x and segments[-1][2] == y - 1:
-                    segments[-1] = (x, segments[-1][1], y)
-                else:
-                    segments.append((x, y, y))
-            plans[s] = (_sweep(segments, where[s]), step, where[s])
-        self.plans = plans
-        self._set_route(plans[self.sysid][0] or self.route)
-        self._detour, self._detour_key = [], None
+        order = sorted(alive, key=lambda s: self.launches[s][0])
+        for s in lost:
+            left = sorted(self._left_of(s, step))
+            self.orphans[s] = set()
+            k = self.launches[s][0]
+            west = [v for v in order if self.launches[v][0] < k]
+            east = [v for v in order if self.launches[v][0] > k]
+            if west and east:  # the western half to the west neighbour, the rest east
+                half = len(left) // 2
+                parts = ((west[-1], left[:half]), (east[0], left[half:]))
+            else:
+                parts = (((west or east)[-1 if west else 0], left),)
+            for v, cells in parts:
+                self.orphans[v] |= set(cells)
+        mine = {c for c in self.orphans[self.sysid] if not self.searched.mask[c]}
+        self.extra = mine - self.todo
 
 
 class RandomWalk(Agent):

@@ -76,20 +76,39 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from gcs_planner.bench import markdown_table, print_progress, run_bench
+    import dataclasses
 
-    mission = _mission(args.mission, None, args.steps)
-    if mission.truth is None:
-        raise MissionError(f"{args.mission}: truth: missing (the benchmark scores against it)")
-    rows = run_bench(mission, args.seeds, workers=args.workers, progress=print_progress)
-    table = markdown_table(rows, mission.steps)
-    print(table)
+    from gcs_planner.bench import (
+        load_missions,
+        parse_sweep,
+        print_progress,
+        run_study,
+        study_tables,
+    )
+
+    missions = load_missions(args.mission)
+    if args.steps is not None:
+        missions = [dataclasses.replace(m, steps=args.steps) for m in missions]
+    sweep = parse_sweep(args.sweep) if args.sweep else None
+    rows = run_study(missions, args.seeds, sweep=sweep, workers=args.workers,
+                     scheduler=args.scheduler, progress=print_progress)
+    text = study_tables(rows, missions)
+    print(text)
+    if args.out:
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text + "\n", encoding="utf-8")
+        print(f"tables: {out}")
     if args.plot:
         from gcs_planner.bench import bench_figure
 
-        print(f"figure: {bench_figure(args.plot, rows, f'{mission.name}: {args.seeds} seeds')}")
+        first = rows[0]["mission"]
+        mine = [r for r in rows if r["mission"] == first]
+        print(f"figure: {bench_figure(args.plot, mine, f'{first}: {args.seeds} seeds')}")
     if args.json:
-        print(f"runs: {_write_json(args.json, {'mission': mission.name, 'rows': rows})}")
+        names = [m.name for m in missions]
+        data = {"mission": names[0] if len(names) == 1 else names, "rows": rows}
+        print(f"runs: {_write_json(args.json, data)}")
     return 0
 
 
@@ -375,13 +394,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("bench", help="Monte-Carlo: Case 1, Case 2 and baselines over seeds",
-                       epilog="example: gcs-planner bench missions/paper.yaml --seeds 20")
-    p.add_argument("mission")
+                       epilog="examples: gcs-planner bench missions/paper.yaml --seeds 20\n"
+                              "          gcs-planner bench missions/bench --seeds 10 --out "
+                              "bench.md\n"
+                              "          gcs-planner bench missions/small.yaml --seeds 5 "
+                              "--sweep acoapf.omega=0,0.2 --scheduler tcp://127.0.0.1:8786",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("mission", help="a mission file, or a folder: every *.yaml in it")
     p.add_argument("--seeds", type=int, default=20)
     p.add_argument("--steps", type=int)
     p.add_argument("--workers", type=int, help="processes (default: the machine's cores)")
     p.add_argument("--json", help="write every run's figures here")
-    p.add_argument("--plot", help="write the mean coverage curves here (Fig. 4 over seeds)")
+    p.add_argument("--plot", help="write the mean coverage curves here (Fig. 4 over seeds; "
+                                  "the first mission)")
+    p.add_argument("--out", help="write the markdown tables here (one per mission)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run on this Dask distributed scheduler instead of local processes "
+                        "(same figures, bit for bit)")
+    p.add_argument("--sweep", metavar="NAME=v1,v2,...",
+                   help="run every mission once per value of a mission field (dotted, e.g. "
+                        "acoapf.omega=0,0.1,0.2 or steps=100,200)")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser(

@@ -134,9 +134,10 @@ def _incursions(pos: np.ndarray, truth: Truth, since: Sequence[int] = ()) -> int
         closest = p + u[..., None] * seg
         d = np.hypot(closest[..., 0] - c[0], closest[..., 1] - c[1])
         inside = np.nan_to_num(d, nan=np.inf) < t.radius
-        if k < len(since) and since[k] > 0:
-            inside[: since[k]] = False  # segment k runs from step k to k + 1
         entered = inside & ~np.vstack([np.zeros((1, inside.shape[1]), bool), inside[:-1]])
+        if k < len(since) and since[k] > 0:
+            # segment k runs from step k to k + 1; a UAV a threat pops up on has not entered it
+            entered[: since[k]] = False
         count += int(np.count_nonzero(entered))
     return count
 

@@ -55,10 +55,13 @@ def test_bad_usage_exits_2():
 
 
 def test_bench_table_has_every_method_and_the_paper_rows(small_mission, tmp_path):
+    from gcs_planner.bench import METHODS
+
     rows = run_bench(small_mission, 2, workers=1)
-    assert len(rows) == 8
+    assert len(rows) == 2 * len(METHODS)
     table = markdown_table(rows, small_mission.steps)
     for label in ("ACOAPF Case 1", "ACOAPF Case 2", "Lawnmower", "Random walk",
+                  "Lawnmower, lanes", "Lawnmower, re-plan", "targets sighted",
                   "Paper Case 1", "Paper Case 2", "coverage @40"):
         assert label in table
     from gcs_planner.bench import bench_figure
