@@ -106,6 +106,7 @@ class Runtime:
         agents = {a.sysid: a for a in make_agents(mission, seed)}
         self.search = Search(mission=mission, grid=self.grid, record=self.record,
                              out=Outputs(fly_to=self._fly_to, trigger_scan=self._trigger_scan,
+                                         request_scan=self._request_scan,
                                          journal=self._journal, confirmed=self._confirmed,
                                          end=self._end, log=log))
         for u in sorted(mission.uavs, key=lambda u: u.sysid):
@@ -251,8 +252,8 @@ class Runtime:
             raise ValueError(f"scan part {msg.part}/{msg.parts}, {msg.det_count} detections")
         pending = self._pending(sysid, msg.scan_seq)
         pending.msgs[msg.part] = msg
-        if len(pending.msgs) < msg.parts:
-            return
+        if len(pending.msgs) < msg.parts or len(pending.threats) < getattr(msg, "threats", 0):
+            return  # not whole yet: a lost part or threat is asked for again (search.py)
         detections: list[Cell] = []
         for part in pending.msgs.values():
             for dx, dy in zip(part.det_dx[: part.det_count], part.det_dy[: part.det_count],
@@ -274,12 +275,24 @@ class Runtime:
         north, east = slot.target_local  # the cell's centre (or the launch point) in its frame
         self.vehicles[sysid].fly_to(north, east, -altitude)
 
-    def _trigger_scan(self, sysid: int) -> None:
+    def _trigger_scan(self, sysid: int, identity: int) -> None:
+        """DIGICAM_CONTROL shoot, with its command identity (param6), to the component that
+        reports this vehicle's scans."""
         v = self.vehicles[sysid]
         comp, link_id = self.scan_source.get(sysid, (v.compid, self.vehicle_link.get(sysid)))
         if link_id is not None:
             self._send(link_id, ML.MAVLink_command_long_message(
-                sysid, comp, ML.MAV_CMD_DO_DIGICAM_CONTROL, 0, 0, 0, 0, 0, 1, 0, 0))
+                sysid, comp, ML.MAV_CMD_DO_DIGICAM_CONTROL, 0, 0, 0, 0, 0, 1, identity, 0))
+
+    def _request_scan(self, sysid: int) -> bool:
+        """Ask for the latest scan again (REQUEST_MESSAGE SEARCH_SCAN, param2 -1), where the
+        scans come from the autopilot (vehicle-sim); False elsewhere (a payload: shoot)."""
+        v = self.vehicles[sysid]
+        comp, link_id = self.scan_source.get(sysid, (v.compid, self.vehicle_link.get(sysid)))
+        if link_id is None or comp != v.compid:
+            return False
+        v.command_once(ML.MAV_CMD_REQUEST_MESSAGE, ML.MAVLINK_MSG_ID_SEARCH_SCAN, -1)
+        return True
 
     def _journal(self, sysid, batch, step, seq, frm, to, rule, coverage) -> None:
         self.vehicles[sysid].send(ML.MAVLink_search_decision_message(

@@ -18,6 +18,14 @@ once): then the others go on, and the late UAV decides on its own, in a batch of
 soon as it is ready. A UAV at a cell with no scan in after a while, or told to hold its
 cell, is asked for one (MAV_CMD_DO_DIGICAM_CONTROL). A target not taken up (no echo within a
 metre, no motion towards it) is sent again.
+
+A lost datagram changes nothing: a scan asked for again is the same scan, resent, never a
+new sensor draw. A scan taken on passing the cell centre that did not arrive is asked for
+with REQUEST_MESSAGE(SEARCH_SCAN, latest); a shot the planner triggered (a UAV holding its
+cell) carries a command identity (DIGICAM_CONTROL param6, 1..255), and asking again with
+the same identity gets that shot's scan again (MAVLink: a command sent several times with
+one identity is carried out once). Only if the latest scan is not of this cell is a new
+shot triggered.
 """
 
 from __future__ import annotations
@@ -59,11 +67,13 @@ class Outputs:
     """What the loop asks of the runtime."""
 
     fly_to: Callable[[int, Cell, float], None]  # sysid, cell, altitude above launch
-    trigger_scan: Callable[[int], None]
+    trigger_scan: Callable[[int, int], None]  # sysid, command identity (1..255)
     journal: Callable[..., None]  # (sysid, batch, step, scan_seq, from, to, rule, coverage)
     confirmed: Callable[[int, int, Cell, float], None]  # sysid, step, cell, probability
     end: Callable[[int], None]
     log: Callable[[str], None]
+    # sysid: resend your latest scan; False when that vehicle cannot (then a shot is taken)
+    request_scan: Callable[[int], bool] | None = None
 
 
 @dataclass
@@ -94,6 +104,10 @@ class Slot:
     launch_xy: tuple[float, float] | None = None  # where it stands in it (mission home), if given
     route: list[Cell] = field(default_factory=list)  # way home still to fly, after the search
     altitude: float = 0.0  # of the current target, above launch
+    shot: int | None = None  # identity of the shot triggered for this step, if any
+    shots: int = 0  # shots triggered so far (the identities cycle 1..255)
+    latest_asked: bool = False  # the latest scan was asked for at this cell
+    latest_stale: bool = False  # ... and it was of another cell: a new shot is needed
     target_local: tuple[float, float] | None = None  # target in its own frame, set on send
 
 
@@ -119,11 +133,13 @@ class Search:
         s = self.slots.get(sysid)
         if s is None or not s.active or s.done:
             return
-        if scan.seq <= s.last_seq and not (s.last_seq - scan.seq > 30000):  # uint16 wrap
-            return
-        if scan.cell != s.target:
-            self.out.log(f"UAV {sysid}: scan {scan.seq} of cell {scan.cell} while bound for "
-                         f"{s.target}: not used")
+        old = scan.seq <= s.last_seq and not (s.last_seq - scan.seq > 30000)  # uint16 wrap
+        if old or scan.cell != s.target:
+            # the answer to "your latest scan" is not of this cell: none was taken here
+            s.latest_stale = s.latest_stale or s.latest_asked
+            if not old:
+                self.out.log(f"UAV {sysid}: scan {scan.seq} of cell {scan.cell} while bound "
+                             f"for {s.target}: not used")
             return
         s.scan = scan
 
@@ -249,7 +265,13 @@ class Search:
                     s.blind = True
                     return
                 self.out.log(f"UAV {s.sysid}: at {s.target} but no scan came in; asking for one")
-                self.out.trigger_scan(s.sysid)
+                if s.shot is not None:  # our shot: the same identity, so the same scan
+                    self.out.trigger_scan(s.sysid, s.shot)
+                elif s.latest_stale or self.out.request_scan is None \
+                        or not self.out.request_scan(s.sysid):
+                    self._shoot(s)  # the vehicle has no scan of this cell: a new one
+                else:  # the scan taken on passing the centre, again (never a new draw)
+                    s.latest_asked = True
                 s.scan_asked_at = now
                 s.scan_asks += 1
         elif not self._position_ok(s):
@@ -292,7 +314,8 @@ class Search:
             s.scan_asks, s.blind = 0, False
             if scan is None:  # no scan came: it decides from where it is, on what it knows
                 s.cell, s.claim = s.target, None
-                s.scan_asked_at = s.arrived_at = None
+                s.scan_asked_at = s.arrived_at = s.shot = None
+                s.latest_asked = s.latest_stale = False
                 seqs[s.sysid] = max(s.last_seq, 0)
                 self.record.vehicles[s.sysid].path.append(s.cell)
                 continue
@@ -300,7 +323,8 @@ class Search:
                                        scan.threats)
             seqs[s.sysid] = scan.seq
             s.cell, s.claim, s.last_seq, s.scan = scan.cell, None, scan.seq, None
-            s.scan_asked_at = s.arrived_at = None
+            s.scan_asked_at = s.arrived_at = s.shot = None
+            s.latest_asked = s.latest_stale = False
             self.record.vehicles[s.sysid].path.append(scan.cell)
             self.record.scans.append(ScanRecord(s.step, s.sysid, scan.cell, scan.radius))
             self._mark_seen(scan)
@@ -333,7 +357,7 @@ class Search:
             s.target, s.claim = d.cell, d.cell
             self._send_target(s, now)
             if d.cell == before:  # holding: no pass over a cell centre, so ask for the scan
-                self.out.trigger_scan(sysid)
+                self._shoot(s)
                 s.scan_asked_at = now
                 s.scan_asks = 1
         goal = self.mission.planner.coverage_goal
@@ -343,6 +367,12 @@ class Search:
                 if s.active and not s.done:
                     s.done = True
                     self._go_home(s, now)
+
+    def _shoot(self, s: Slot) -> None:
+        """Trigger a new shot, with the next command identity (1..255, 0 means none)."""
+        s.shots += 1
+        s.shot = (s.shots - 1) % 255 + 1
+        self.out.trigger_scan(s.sysid, s.shot)
 
     # ------------------------------------------------------------------ reporting
     def _mark_seen(self, scan: CompletedScan) -> None:

@@ -65,15 +65,21 @@ def test_a_silent_vehicle_is_lost_and_the_others_carry_on(small_mission):
         assert len(live.record.vehicles[sysid].path) == small_mission.steps + 1
 
 
-def test_ten_percent_packet_loss_still_completes(small_mission):
-    live = run_lockstep(small_mission, 2, drop=0.10)
+@pytest.mark.parametrize("seed", [1, 2])
+def test_ten_percent_packet_loss_changes_no_decision(small_mission, seed):
+    """A lost datagram changes nothing: a scan asked for again is the same scan, resent (a
+    lost SEARCH_THREAT too: SEARCH_SCAN counts them), so the decisions are the lossless
+    run's, the headless run's, and the mission takes at most 1.5 times as long."""
+    live = run_lockstep(small_mission, seed, drop=0.10)
+    lossless = run_lockstep(small_mission, seed)
+    same_decisions(live, simulate(small_mission, seed))
+    assert live.record.paths() == lossless.record.paths()
     assert all(v.state is State.DONE for v in live.runtime.vehicles.values())
-    for v in live.record.vehicles.values():
-        assert len(v.path) == small_mission.steps + 1
-    s = live.summary
-    assert s["collisions"] == 0 and s["threat_incursions"] == 0
-    assert s["coverage"] > 0.8
-    assert any("sending again" in line or "asking for one" in line for line in live.log)
+    assert live.sim_seconds <= 1.5 * lossless.sim_seconds
+    assert any("asking for one" in line for line in live.log)
+    # every scan drawn was drawn once: the vehicles took no more scans than without loss
+    for sysid, v in live.fleet.vehicles.items():
+        assert len(v.scans) == len(lossless.fleet.vehicles[sysid].scans)
 
 
 def test_garbage_on_the_links_changes_nothing(small_mission):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from swarm_common.grid import GridFrame
-from vehicle_sim.testing import Lockstep, small_mission
+from vehicle_sim.testing import Lockstep, acks, small_mission
 from vehicle_sim.world import World, sensor_rng, threat_report
 
 SEED = 7
@@ -18,11 +18,15 @@ def reports(ls: Lockstep, sysid: int) -> list[dict]:
             continue
         s = scans.setdefault(m.scan_seq, {"seq": m.scan_seq, "threats": [], "parts": [],
                                           "order": []})
-        s["order"].append(kind)
         if kind == "SEARCH_THREAT":
+            if (m.threat_id, m.lat, m.lon, m.radius) in s["threats"]:
+                continue  # a scan resent on request: the same report again
             s["threats"].append((m.threat_id, m.lat, m.lon, m.radius))
         else:
+            if any(p.part == m.part for p in s["parts"]):
+                continue
             s["parts"].append(m)
+        s["order"].append(kind)
     out = []
     for s in scans.values():
         p0 = s["parts"][0]
@@ -140,3 +144,34 @@ def test_same_seed_same_reports_other_seed_other_reports():
         return [s["detections"] for s in reports(ls, 1)]
     a, b, c = run(3), run(3), run(4)
     assert a == b and a != c
+
+
+def test_a_scan_asked_for_again_is_the_same_scan_not_a_new_draw():
+    """DIGICAM_CONTROL with one command identity (param6) shoots once: asking again resends
+    that scan; REQUEST_MESSAGE(SEARCH_SCAN, -1 or a scan_seq) resends a kept scan."""
+    m = small_mission()
+    ls = Lockstep(m, seed=SEED)
+    ls.fly_to_altitude(1)   # the launch scan, seq 0
+    digicam = ls.gcs.m.MAV_CMD_DO_DIGICAM_CONTROL
+    request = ls.gcs.m.MAV_CMD_REQUEST_MESSAGE
+    scan_id = ls.gcs.m.MAVLINK_MSG_ID_SEARCH_SCAN
+
+    def scans(out):
+        return [(x.scan_seq, x.cell_x, x.cell_y, x.det_count, list(x.det_dx), x.threats)
+                for x in out if x.get_type() == "SEARCH_SCAN"]
+
+    first = scans(ls.send(1, ls.gcs.command(1, digicam, 0, 0, 0, 0, 1, 7)))
+    again = scans(ls.send(1, ls.gcs.command(1, digicam, 0, 0, 0, 0, 1, 7)))
+    assert first == again and first[0][0] == 1
+    new = scans(ls.send(1, ls.gcs.command(1, digicam, 0, 0, 0, 0, 1, 8)))
+    assert new[0][0] == 2  # another identity: a new shot
+    latest = scans(ls.send(1, ls.gcs.command(1, request, scan_id, -1)))
+    assert latest == new
+    launch = ls.send(1, ls.gcs.command(1, request, scan_id, 0))
+    assert scans(launch)[0][0] == 0
+    assert acks(ls.send(1, ls.gcs.command(1, request, scan_id, 999)), request) == [4]  # FAILED
+    # the draws: exactly one per distinct shot, as the headless run makes them
+    want = expected(m, [(1, 0)] * 3)
+    got = reports(ls, 1)
+    assert [(s["cell"], s["detections"], s["threats"]) for s in got] == want
+    assert len(ls.fleet.vehicles[1].scans) == 3

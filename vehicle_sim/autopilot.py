@@ -17,6 +17,7 @@ get MAV_RESULT_UNSUPPORTED; garbage is counted in `bad_packets` and dropped.
 
 from __future__ import annotations
 
+import collections
 from collections.abc import Hashable
 from dataclasses import dataclass
 from typing import Any
@@ -37,6 +38,7 @@ __all__ = ["COMPID", "OWN_LINK", "SHARED_LINK", "TICK", "Command", "Incursion", 
 
 TICK = 0.05       # seconds of simulated time per internal step
 OWN_LINK = "own"        # the vehicle's own link (default)
+KEPT_SCANS = 16         # scans whose reports are kept to be resent when asked for again
 SHARED_LINK = "shared"  # the link all vehicles share
 INFO, WARNING = 6, 4
 _m = mavlink()
@@ -94,6 +96,10 @@ class SimVehicle(MavlinkHandlers):
             self.sensor.launch_at(uav.cell, *grid.xy_of_latlon(self.launch))
         self.incursions: list[Incursion] = []
         self.scans: list[Scan] = []
+        # the reports of the last KEPT_SCANS scans by scan_seq, to resend the same scan when
+        # it is asked for again (a lost datagram must not cost a new sensor draw)
+        self.kept_scans: collections.OrderedDict[int, list[Any]] = collections.OrderedDict()
+        self.shots: dict[tuple[int, int], tuple[int, int]] = {}  # source -> (identity, seq)
         self.bad_packets = 0
         self.destroyed = False
         self._alive = True
@@ -263,10 +269,18 @@ class SimVehicle(MavlinkHandlers):
     def _scan(self, cell: tuple[int, int], t: float, x: float, y: float) -> None:
         scan = self.sensor.take(cell, self.boot_time + t)
         self.scans.append(scan)
-        ll = self.frame.grid.latlon_of_xy(x, y)
-        for msg in self.sensor.messages(self.codec, scan, self.telemetry._ms(t),
-                                        int(round(ll.lat * 1e7)), int(round(ll.lon * 1e7))):
+        for msg in self._scan_reports(scan, t, x, y):
             self._send(msg)
+
+    def _scan_reports(self, scan: Scan, t: float, x: float, y: float) -> list[Any]:
+        """The scan's SEARCH_THREAT / SEARCH_SCAN messages, kept to be resent on request."""
+        ll = self.frame.grid.latlon_of_xy(x, y)
+        msgs = self.sensor.messages(self.codec, scan, self.telemetry._ms(t),
+                                    int(round(ll.lat * 1e7)), int(round(ll.lon * 1e7)))
+        self.kept_scans[scan.seq & 0xFFFF] = msgs
+        while len(self.kept_scans) > KEPT_SCANS:
+            self.kept_scans.popitem(last=False)
+        return msgs
 
     def _failsafe_check(self, t: float) -> None:
         """ArduCopter's `failsafe_gcs_check`: only once a GCS has been heard."""

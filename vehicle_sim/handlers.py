@@ -78,6 +78,9 @@ class MavlinkHandlers:
     origin: LatLon
     ground_alt: float
     scans: list[Scan]
+    kept_scans: Any  # OrderedDict scan_seq -> report messages
+    shots: dict[tuple[int, int], tuple[int, int]]
+    _scan_reports: Callable[..., list[Any]]
     bad_packets: int
     boot_time: float
     _t: float
@@ -210,8 +213,17 @@ class MavlinkHandlers:
         return ACCEPTED
 
     def _cmd_digicam(self, c: Command) -> int:
+        """Shoot (param5 = 1). param6 is MAVLink's command identity: a shot asked for again
+        with the same non-zero identity by the same station is taken once, and its scan
+        resent (same scan_seq, same detections), not drawn anew; 0 shoots every time."""
         if c.x != 1:
             return ACCEPTED    # zoom, focus and the like: nothing to do
+        identity = _as_int(c.y) if math.isfinite(c.y) else None
+        if identity:
+            last = self.shots.get(c.src)
+            if last is not None and last[0] == identity and last[1] in self.kept_scans:
+                self._after_ack.extend(self.kept_scans[last[1]])
+                return ACCEPTED
         v = self.vehicle
         b = v.body
         x, y = self.frame.xy_of_local(b.n, b.e)
@@ -220,10 +232,9 @@ class MavlinkHandlers:
             return TEMP_REJECTED
         scan = self.sensor.take(cell, self.boot_time + self._t)
         self.scans.append(scan)
-        ll = self.frame.grid.latlon_of_xy(x, y)
-        self._after_ack.extend(self.sensor.messages(
-            self.codec, scan, self.telemetry._ms(self._t), int(round(ll.lat * 1e7)),
-            int(round(ll.lon * 1e7))))
+        self._after_ack.extend(self._scan_reports(scan, self._t, x, y))
+        if identity:
+            self.shots[c.src] = (identity, scan.seq & 0xFFFF)
         return ACCEPTED
 
     def _cmd_set_message_interval(self, c: Command) -> int:
@@ -256,6 +267,14 @@ class MavlinkHandlers:
 
     def _cmd_request_message(self, c: Command) -> int:
         msgid = _as_int(c.p1)
+        if msgid == _m.MAVLINK_MSG_ID_SEARCH_SCAN:  # param2: a scan_seq, or -1 the latest
+            seq = _as_int(c.p2)
+            if seq == -1 and self.kept_scans:
+                seq = next(reversed(self.kept_scans))
+            if seq not in self.kept_scans:
+                return FAILED
+            self._after_ack.extend(self.kept_scans[seq])
+            return ACCEPTED
         if msgid == _m.MAVLINK_MSG_ID_PARAM_VALUE:
             index = _as_int(c.p2)
             if index is None or not 0 <= index < len(self.params):

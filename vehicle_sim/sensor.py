@@ -24,7 +24,9 @@ Each scan is reported as one SEARCH_THREAT per threat in view (threat_id = index
 `truth.threats`, position and radius from `threat_report`), then SEARCH_SCAN: scan_seq
 counts the vehicle's scans from 0, cell_x/cell_y the cell, lat/lon the vehicle at the scan,
 radius R, and the detections as offsets from the scanned cell, 40 to a part (part/parts,
-same scan_seq); a scan without detections is one part with det_count 0.
+same scan_seq); a scan without detections is one part with det_count 0. `threats` counts
+the SEARCH_THREAT messages of that scan, so a lost one is noticed and the scan asked for
+again (`REQUEST_MESSAGE` SEARCH_SCAN resends the whole report, see `autopilot.py`).
 """
 
 from __future__ import annotations
@@ -136,5 +138,6 @@ class SearchSensor:
             pad = [0] * (DETECTIONS_PER_PART - len(cx))
             out.append(codec.search_scan_encode(time_boot_ms, seq, scan.cell[0], scan.cell[1],
                                                 lat_e7, lon_e7, self.radius, part, parts,
-                                                len(cx), cx + pad, cy + pad))
+                                                len(cx), cx + pad, cy + pad,
+                                                len(scan.result.threats)))
         return out

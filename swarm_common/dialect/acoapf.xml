@@ -48,6 +48,8 @@
       <field type="uint8_t" name="det_count">Detections listed in this part.</field>
       <field type="int8_t[40]" name="det_dx">Column offsets of the cells that gave a detection.</field>
       <field type="int8_t[40]" name="det_dy">Row offsets of the cells that gave a detection.</field>
+      <extensions/>
+      <field type="uint8_t" name="threats">Number of SEARCH_THREAT messages sent with this scan (same scan_seq), so that a receiver knows the scan is whole; 0 for none.</field>
     </message>
     <message id="43001" name="SEARCH_THREAT">
       <description>A threat seen by the search sensor (any part of its disc within the sensor radius), sent with the scan that saw it.</description>
