@@ -90,11 +90,11 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
                 interrupted_at = time.time()
                 runtime.interrupt(action)
             for k, link in enumerate(links):
-                for data in link.recv():
-                    runtime.receive(k, data, t)
+                for data, source in link.recv_from():
+                    runtime.receive(k, data, t, source)
             runtime.tick(t)
-            for k, data in runtime.outgoing():
-                links[k].send(data)
+            for k, data, dest in runtime.outgoing_addressed():
+                links[k].send(data, dest)
             if runtime.finished or (interrupted_at is not None and runtime.all_safe()):
                 break
             if interrupted_at is not None and time.time() - interrupted_at > 5.0:

@@ -7,8 +7,13 @@ with its link. `gcs_planner.live` wires it to sockets and the wall clock,
 ground truth; it knows the world only through what arrives over MAVLink.
 
 Dispatch is by source system id. A mission UAV is bound to the link its heartbeats come
-in on (several UAVs may share one link); a system id not in the mission is logged once and
-never commanded; garbage and malformed packets are logged, never raised.
+in on (several UAVs may share one link), and on a listening UDP link to the address they
+come from: everything for that UAV goes to that address only. A second source for a bound
+system id (two vehicles with one id, or a forger) is reported and ignored while the first
+is alive; a system id not in the mission is logged once and never commanded; another
+ground station heard, or seen commanding our vehicles (its commands on a shared link, or
+our vehicle's COMMAND_ACK addressed to it), is reported; garbage and malformed packets are
+logged, never raised.
 """
 
 from __future__ import annotations
@@ -37,6 +42,9 @@ GCS_COMPID = ML.MAV_COMP_ID_MISSIONPLANNER
 # messages taken from any component of a mission vehicle: on a real vehicle the search
 # sensor is a payload or companion computer with its own component id
 _ANY_COMPONENT = {"STATUSTEXT", "SEARCH_SCAN", "SEARCH_THREAT"}
+# what another station sends to command a vehicle (seen on a shared link)
+_COMMANDING = {"COMMAND_LONG", "COMMAND_INT", "SET_MODE", "SET_POSITION_TARGET_LOCAL_NED",
+               "SET_POSITION_TARGET_GLOBAL_INT", "MISSION_ITEM_INT", "MISSION_COUNT"}
 
 
 @dataclass
@@ -88,7 +96,11 @@ class Runtime:
         self.grid = GridFrame(mission.grid, mission.origin)
         self.record = MissionRecord.for_mission(mission, seed)
         self.links: dict[int, _Link] = {}
-        self._out: list[tuple[int, bytes]] = []
+        self._out: list[tuple[int, bytes, object]] = []
+        # where each vehicle is heard: (link id, source address or None)
+        self.vehicle_where: dict[int, tuple[int, object]] = {}
+        self.second_sources: dict[int, int] = {}  # sysid -> packets from a second source
+        self._told: set[tuple] = set()  # reports given once
         self._unknown: set[int] = set()
         # other ground stations heard (system id -> link name): who may have taken a vehicle
         self.other_gcs: dict[int, str] = {}
@@ -124,27 +136,39 @@ class Runtime:
         """A link; `datagram` for UDP-like links whose every read is whole packets."""
         self.links[ident] = _Link(ident, name, new_codec(GCS_SYSID, GCS_COMPID), datagram)
 
-    def _send(self, link_id: int, msg) -> None:
+    def _send(self, link_id: int, msg, dest: object = None) -> None:
         link = self.links[link_id]
         data = msg.pack(link.codec)
         link.codec.seq = (link.codec.seq + 1) % 256
         link.tx += 1
-        self._out.append((link_id, data))
+        self._out.append((link_id, data, dest))
         if self.on_traffic is not None:
             self.on_traffic(self.now, data)
 
     def _send_to(self, sysid: int, msg) -> None:
-        link_id = self.vehicle_link.get(sysid)
-        if link_id is not None:
-            self._send(link_id, msg)
+        where = self.vehicle_where.get(sysid)
+        if where is not None:
+            self._send(where[0], msg, where[1])
 
     def outgoing(self) -> list[tuple[int, bytes]]:
+        """(link id, bytes) to send; see `outgoing_addressed` for listening links."""
+        return [(k, data) for k, data, _ in self.outgoing_addressed()]
+
+    def outgoing_addressed(self) -> list[tuple[int, bytes, object]]:
+        """(link id, bytes, destination): the destination is the address the vehicle's
+        traffic comes from on a listening UDP link, None where the link has one peer."""
         out, self._out = self._out, []
         return out
 
+    def _tell_once(self, key: tuple, line: str) -> None:
+        if key not in self._told:
+            self._told.add(key)
+            self.log(line)
+
     # ------------------------------------------------------------------ receiving
-    def receive(self, link_id: int, data: bytes, now: float) -> None:
-        """Bytes that arrived on a link. Never raises on what the network sends."""
+    def receive(self, link_id: int, data: bytes, now: float, source: object = None) -> None:
+        """Bytes that arrived on a link (from `source`, the sender's address on a listening
+        UDP link). Never raises on what the network sends."""
         self.now = now
         link = self.links[link_id]
         try:
@@ -168,7 +192,7 @@ class Runtime:
             if self.on_traffic is not None:
                 self.on_traffic(now, bytes(msg.get_msgbuf()))
             try:
-                self._dispatch(link_id, msg)
+                self._dispatch(link_id, msg, source)
             except (ValueError, TypeError, KeyError, OverflowError) as exc:
                 self.log(f"link {link.name}: malformed {msg.get_type()} from system "
                          f"{msg.get_srcSystem()}: {exc}")
@@ -177,10 +201,34 @@ class Runtime:
         if link.garbage <= 3 or link.garbage % 100 == 0:
             self.log(f"link {link.name}: ignoring {what} (#{link.garbage})")
 
-    def _dispatch(self, link_id: int, msg) -> None:
+    def _dispatch(self, link_id: int, msg, source: object = None) -> None:
         src = msg.get_srcSystem()
         v = self.vehicles.get(src)
         mtype = msg.get_type()
+        name = self.links[link_id].name
+        if v is None and mtype in _COMMANDING and getattr(msg, "target_system", 0) in \
+                self.vehicles:
+            self._tell_once(("commands", src, msg.target_system),
+                            f"link {name}: system {src} is commanding UAV {msg.target_system}"
+                            f" ({mtype}): another ground station")
+        if v is not None:
+            where, bound = (link_id, source), self.vehicle_where.get(src)
+            if bound is not None and bound != where and not (
+                    mtype == "HEARTBEAT" and msg.type != ML.MAV_TYPE_GCS
+                    and v.state is not State.CONNECTING and v.last_heartbeat is not None
+                    and self.now - v.last_heartbeat > self.mission.planner.heartbeat_timeout_s):
+                self.second_sources[src] = self.second_sources.get(src, 0) + 1
+                self._tell_once(("second", src, where),
+                                f"UAV {src}: a second source for system id {src} on link "
+                                f"{name}{f' from {source}' if source else ''} (it is heard "
+                                f"on {self.links[bound[0]].name}"
+                                f"{f' from {bound[1]}' if bound[1] else ''}): two vehicles "
+                                "with one system id, or a forger; ignored")
+                return
+            if mtype == "COMMAND_ACK" and msg.target_system not in (0, GCS_SYSID):
+                self._tell_once(("acked", src, msg.target_system),
+                                f"UAV {src} acknowledged command {msg.command} of system "
+                                f"{msg.target_system}: another ground station commands it")
         if mtype == "HEARTBEAT" and msg.type == ML.MAV_TYPE_GCS and src not in self.other_gcs:
             # our own heartbeats never come back to us: any GCS heard is another station
             self.other_gcs[src] = self.links[link_id].name
@@ -207,14 +255,16 @@ class Runtime:
         if mtype == "HEARTBEAT":
             if msg.type == ML.MAV_TYPE_GCS:
                 return
-            if self.vehicle_link.get(src) != link_id:
-                if src in self.vehicle_link:
-                    self.log(f"UAV {src}: now heard on link {self.links[link_id].name}")
+            if self.vehicle_where.get(src) != (link_id, source):
+                if src in self.vehicle_where:
+                    self.log(f"UAV {src}: now heard on link {self.links[link_id].name}"
+                             + (f" from {source}" if source else ""))
                 self.vehicle_link[src] = link_id
+                self.vehicle_where[src] = (link_id, source)
             link = self.links[link_id]
             if not link.announced:
                 link.announced = True
-                self._send(link_id, self._mission_message())
+                self._send(link_id, self._mission_message(), source)
         elif mtype == "GLOBAL_POSITION_INT" and (msg.lat or msg.lon):  # 0, 0: no fix yet
             t = round(self.now * 1e6) / 1e6  # the tlog's microseconds
             self.tracks.setdefault(src, []).append(
@@ -322,8 +372,13 @@ class Runtime:
         for link in self.links.values():
             if link.last_heartbeat is None or now - link.last_heartbeat >= 1.0:
                 link.last_heartbeat = now
-                self._send(link.ident, ML.MAVLink_heartbeat_message(
-                    ML.MAV_TYPE_GCS, ML.MAV_AUTOPILOT_INVALID, 0, 0, ML.MAV_STATE_ACTIVE, 3))
+                # one to each address our vehicles are heard from (None: the link's peer)
+                dests = sorted({w[1] for w in self.vehicle_where.values()
+                                if w[0] == link.ident}, key=repr) or [None]
+                for dest in dests:
+                    self._send(link.ident, ML.MAVLink_heartbeat_message(
+                        ML.MAV_TYPE_GCS, ML.MAV_AUTOPILOT_INVALID, 0, 0, ML.MAV_STATE_ACTIVE,
+                        3), dest)
         for v in self.vehicles.values():
             v.tick(now)
             if v.taken_over and v.sysid not in self._takeovers_told:

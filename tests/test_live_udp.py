@@ -110,7 +110,7 @@ def test_unknown_system_and_garbage_on_a_live_link(quick_mission):
         stranger = new_codec(77, 1)
         hb = ml.MAVLink_heartbeat_message(ml.MAV_TYPE_QUADROTOR, ml.MAV_AUTOPILOT_ARDUPILOTMEGA,
                                           0, 0, 3, 3).pack(stranger)
-        time.sleep(1.5)
+        first = planner.stderr.readline()  # "listening/connecting on": the port is bound
         for _ in range(5):
             s.sendto(os.urandom(100), ("127.0.0.1", port))
             s.sendto(hb[:7], ("127.0.0.1", port))  # a torn frame
@@ -120,6 +120,7 @@ def test_unknown_system_and_garbage_on_a_live_link(quick_mission):
         time.sleep(1.0)
         planner.send_signal(signal.SIGINT)
         out, err = planner.communicate(timeout=30)
+        err = first + err
     finally:
         if planner.poll() is None:
             planner.kill()
