@@ -210,6 +210,13 @@ def cmd_sitl(args) -> int:
 
 def cmd_run(args) -> int:
     mission = _mission(args.mission, args.case, args.steps, args.method)  # fail before imports
+    key = None
+    if args.signing_key:
+        from swarm_common.signing import load_key
+
+        key = load_key(args.signing_key)
+    elif args.setup_signing:
+        raise MissionError("--setup-signing needs --signing-key FILE (the key to give)")
     from gcs_planner.live import run_live
     from gcs_planner.transport import open_link
 
@@ -229,7 +236,8 @@ def cmd_run(args) -> int:
         server, view = _live_view(args, mission)
         result = run_live(mission, links, seed=args.seed, tlog=args.tlog, truth=mission.truth,
                           speedup=args.speedup, interrupt_action=args.on_interrupt,
-                          status=_status_printer(), view=view)
+                          status=_status_printer(), view=view, signing_key=key,
+                          setup_signing=args.setup_signing)
     finally:
         for link in links:
             link.close()
@@ -439,6 +447,12 @@ def build_parser() -> argparse.ArgumentParser:
                         "simulator); 1 for real vehicles")
     p.add_argument("--on-interrupt", choices=("RTL", "LOITER"),
                    help="safe mode on Ctrl-C (default: the mission's planner.interrupt_action)")
+    p.add_argument("--signing-key", metavar="FILE",
+                   help="MAVLink 2 signing with the key in FILE (64 hex digits, or a "
+                        "passphrase hashed with SHA-256 as MAVProxy does): every packet is "
+                        "signed, unsigned or badly signed ones are dropped and counted")
+    p.add_argument("--setup-signing", action="store_true",
+                   help="first give each vehicle the key with SETUP_SIGNING")
     _view_args(p)
     p.set_defaults(func=cmd_run)
 

@@ -47,8 +47,10 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
              interrupt_action: str | None = None, max_seconds: float | None = None,
              status: Callable[[str], None] | None = None,
              log: Callable[[str], None] | None = None,
-             view: Callable[[Runtime, dict | None], None] | None = None) -> LiveResult:
-    """Fly the mission on `links` until every vehicle is done (or interrupted)."""
+             view: Callable[[Runtime, dict | None], None] | None = None,
+             signing_key: bytes | None = None, setup_signing: bool = False) -> LiveResult:
+    """Fly the mission on `links` until every vehicle is done (or interrupted); with a
+    `signing_key`, MAVLink 2 signing (see `Runtime`)."""
     wall0 = time.time()
 
     def now() -> float:
@@ -65,7 +67,9 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
             command_timeout_s=max(p.command_timeout_s, 0.5 * speedup)))
     writer = TlogWriter(tlog) if tlog else None
     runtime = Runtime(mission.without_truth(), seed, log=log,
-                      on_traffic=writer.write if writer else None)
+                      on_traffic=writer.write if writer else None,
+                      signing_key=signing_key, setup_signing=setup_signing)
+    runtime.now = now()
     for k, link in enumerate(links):
         runtime.add_link(k, link.name, datagram=link.datagram)
     if speedup > 1:

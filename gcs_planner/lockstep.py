@@ -10,8 +10,10 @@ directions (seeded), `kill` silences vehicles at given times, `shared` puts ever
 on one link (like a mesh radio), `garbage` injects junk bytes on the links, `intercept`
 (link index, packet) -> False drops chosen packets from the ground station, `stranger`
 (now, fleet) is called every tick to act as someone else on the vehicles' links (another
-ground station, a forger). `view` is fed as `gcs_planner.live.run_live` feeds it: the
-runtime once per tick, then the summary.
+ground station, a forger); `signing_key` / `vehicle_key` / `setup_signing` turn on MAVLink
+signing in the planner / in the vehicles (provisioned before) / by SETUP_SIGNING. `view`
+is fed as `gcs_planner.live.run_live` feeds it: the runtime once per tick, then the
+summary.
 """
 
 from __future__ import annotations
@@ -51,7 +53,9 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
                  intercept: Callable[[int, bytes], bool] | None = None,
                  echo_log: bool = False,
                  stranger: Callable[[float, object], None] | None = None,
-                 view: Callable[[Runtime, dict | None], None] | None = None) -> LockstepResult:
+                 view: Callable[[Runtime, dict | None], None] | None = None,
+                 signing_key: bytes | None = None, vehicle_key: bytes | None = None,
+                 setup_signing: bool = False) -> LockstepResult:
     """Fly `mission` (with its truth, for the simulator) against the planner in lockstep."""
     from vehicle_sim.fleet import Fleet
 
@@ -65,8 +69,10 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
             print(line)
 
     now = EPOCH
-    fleet = Fleet(mission, seed=seed, start_time=now)
-    runtime = Runtime(mission.without_truth(), seed, log=log, on_traffic=on_traffic)
+    fleet = Fleet(mission, seed=seed, start_time=now, signing_key=vehicle_key)
+    runtime = Runtime(mission.without_truth(), seed, log=log, on_traffic=on_traffic,
+                      signing_key=signing_key, setup_signing=setup_signing)
+    runtime.now = now
     gcs_ends: dict[int, LoopbackEnd] = {}
     vehicle_ends: dict[int, LoopbackEnd] = {}
     sysids = sorted(fleet.vehicles)

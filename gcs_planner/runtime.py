@@ -27,6 +27,7 @@ from gcs_planner.protocol.vehicle import FINAL, State, VehicleLink
 from gcs_planner.record import MissionRecord
 from gcs_planner.reports import threat_from_report
 from gcs_planner.search import CompletedScan, Outputs, Search, Slot
+from swarm_common import signing
 from swarm_common.dialect import mavlink, new_codec, reset_parser
 from swarm_common.geo import LatLon
 from swarm_common.grid import Cell, GridFrame
@@ -61,6 +62,7 @@ class _Link:
     tx: int = 0
     lost: int = 0
     last_seq: dict[tuple[int, int], int] = field(default_factory=dict)
+    refused: int = 0  # packets dropped for signing: unsigned, badly signed or replayed
 
 
 @dataclass
@@ -86,7 +88,15 @@ class Runtime:
     """Every vehicle of one mission, their agents, and the decision loop between them."""
 
     def __init__(self, mission: Mission, seed: int, *, log: Callable[[str], None],
-                 on_traffic: Callable[[float, bytes], None] | None = None):
+                 on_traffic: Callable[[float, bytes], None] | None = None,
+                 signing_key: bytes | None = None, setup_signing: bool = False):
+        """`signing_key`: sign every packet and drop (and count) unsigned or badly signed
+        ones; with `setup_signing` each vehicle is first given the key with SETUP_SIGNING
+        (its unsigned heartbeats are then used only to find it until it signs)."""
+        self.signing_key = signing_key
+        self.setup_signing = setup_signing and signing_key is not None
+        self.signed: set[int] = set()  # vehicles heard signing with our key
+        self._provisioned_at: dict[int, float] = {}
         if mission.truth is not None:
             mission = mission.without_truth()  # the planner never sees the ground truth
         self.mission = mission
@@ -135,15 +145,24 @@ class Runtime:
     def add_link(self, ident: int, name: str, datagram: bool = True) -> None:
         """A link; `datagram` for UDP-like links whose every read is whole packets."""
         self.links[ident] = _Link(ident, name, new_codec(GCS_SYSID, GCS_COMPID), datagram)
+        if self.signing_key is not None:
+            heartbeat = ML.MAVLINK_MSG_ID_HEARTBEAT
+
+            def accept(mav, msgid, provisioning=self.setup_signing):
+                return msgid in signing.ACCEPT_UNSIGNED or (provisioning and msgid == heartbeat)
+
+            signing.enable(self.links[ident].codec, self.signing_key, link_id=ident,
+                           now=self.now, accept=accept)
 
     def _send(self, link_id: int, msg, dest: object = None) -> None:
         link = self.links[link_id]
+        signing.touch(link.codec, self.now)
         data = msg.pack(link.codec)
         link.codec.seq = (link.codec.seq + 1) % 256
         link.tx += 1
         self._out.append((link_id, data, dest))
-        if self.on_traffic is not None:
-            self.on_traffic(self.now, data)
+        if self.on_traffic is not None and msg.get_type() != "SETUP_SIGNING":
+            self.on_traffic(self.now, data)  # the key never goes to the log
 
     def _send_to(self, sysid: int, msg) -> None:
         where = self.vehicle_where.get(sysid)
@@ -159,6 +178,31 @@ class Runtime:
         traffic comes from on a listening UDP link, None where the link has one peer."""
         out, self._out = self._out, []
         return out
+
+    def _signing_ok(self, link_id: int, msg, source: object) -> bool:
+        """With a key: a vehicle's packet counts only when signed. An unsigned heartbeat (let
+        through only while provisioning) finds the vehicle to give the key to."""
+        src = msg.get_srcSystem()
+        if msg.get_signed():
+            if src not in self.signed:
+                self.signed.add(src)
+                self.log(f"UAV {src}: signing with our key")
+            return True
+        if msg.get_msgId() in signing.ACCEPT_UNSIGNED:
+            return True
+        link = self.links[link_id]
+        if self.setup_signing and src not in self.signed:
+            last = self._provisioned_at.get(src)
+            if last is None or self.now - last >= 1.0:
+                self._provisioned_at[src] = self.now
+                self.log(f"UAV {src}: giving it the signing key (SETUP_SIGNING)")
+                self._send(link_id, ML.MAVLink_setup_signing_message(
+                    src, 0, list(self.signing_key), signing.timestamp_of(self.now)), source)
+            return False
+        link.refused += 1
+        self._tell_once(("unsigned", src), f"UAV {src}: dropping its unsigned packets (signing "
+                                           "is on)")
+        return False
 
     def _tell_once(self, key: tuple, line: str) -> None:
         if key not in self._told:
@@ -183,6 +227,12 @@ class Runtime:
                 self._garbage(link, f"{link.codec.buf_len()} bytes of a torn packet")
             reset_parser(link.codec)
         for msg in msgs:
+            if msg.get_type() == "BAD_DATA" and "signature" in str(getattr(msg, "reason", "")):
+                link.refused += 1
+                if link.refused <= 3 or link.refused % 100 == 0:
+                    self.log(f"link {link.name}: dropped a packet unsigned, badly signed or "
+                             f"replayed (#{link.refused})")
+                continue
             if msg.get_type() == "BAD_DATA":
                 link.garbage += 1
                 self._garbage(link, f"{len(msg.get_msgbuf())} bytes of bad data "
@@ -211,6 +261,9 @@ class Runtime:
             self._tell_once(("commands", src, msg.target_system),
                             f"link {name}: system {src} is commanding UAV {msg.target_system}"
                             f" ({mtype}): another ground station")
+        if v is not None and self.signing_key is not None and not self._signing_ok(
+                link_id, msg, source):
+            return
         if v is not None:
             where, bound = (link_id, source), self.vehicle_where.get(src)
             if bound is not None and bound != where and not (
@@ -417,6 +470,11 @@ class Runtime:
             done = self.search.slots[sysid].done and v.state is State.DONE
             out[sysid] = "completed" if done else v.state.value
         return out
+
+    @property
+    def refused_packets(self) -> int:
+        """Packets dropped for signing (unsigned, badly signed, replayed), every link."""
+        return sum(link.refused for link in self.links.values())
 
     @property
     def completed(self) -> bool:

@@ -22,11 +22,13 @@ from collections.abc import Hashable
 from dataclasses import dataclass
 from typing import Any
 
+from swarm_common import signing
 from swarm_common.dialect import mavlink, new_codec
 from swarm_common.events import lost_step
 from swarm_common.geo import LatLon, latlon_to_ne
 from swarm_common.grid import VehicleFrame
 from swarm_common.mission import Mission, Uav
+from swarm_common.signing import timestamp_of
 from vehicle_sim.handlers import COMPID, Command, MavlinkHandlers
 from vehicle_sim.params import ParamStore, vehicle_params
 from vehicle_sim.sensor import Scan, SearchSensor
@@ -58,7 +60,7 @@ class SimVehicle(MavlinkHandlers):
     """One vehicle: ArduCopter-like autopilot, kinematics and search sensor."""
 
     def __init__(self, mission: Mission, uav: Uav, world: World, *, seed: int = 1,
-                 boot_time: float = 0.0):
+                 boot_time: float = 0.0, signing_key: bytes | None = None):
         self.mission = mission
         self.uav = uav
         self.sysid = uav.sysid
@@ -114,6 +116,12 @@ class SimVehicle(MavlinkHandlers):
         self._inside: tuple[int, ...] = ()
         self._last_pose: tuple[float, float, float, bool] | None = None
         self._handlers, self._commands = self._tables()
+        # MAVLink 2 signing (swarm_common.signing): off until a key is set, by the caller
+        # (a vehicle provisioned before) or by SETUP_SIGNING
+        self.signing_key: bytes | None = None
+        self.refused_unsigned = 0  # packets refused: unsigned, badly signed or replayed
+        if signing_key is not None:
+            self._set_signing(signing_key, timestamp_of(boot_time))
         # a `lost` event of the mission: silent for good on the first position target after
         # its scan of the step before (it never reaches that step's cell)
         self._lost_at = lost_step(mission.events, self.sysid)
@@ -183,6 +191,8 @@ class SimVehicle(MavlinkHandlers):
         parser = self._parsers.get(link)
         if parser is None:
             parser = self._parsers[link] = new_codec(self.sysid, COMPID)
+            if self.signing_key is not None:
+                signing.enable(parser, self.signing_key, link_id=0, now=0.0)
         try:
             msgs = parser.parse_buffer(data) or []
         except _m.MAVError:
@@ -334,8 +344,21 @@ class SimVehicle(MavlinkHandlers):
         link, so this is that link's sequence and a GCS (MAVProxy `link`, mavloss) sees no
         loss on a clean link."""
         if msg is not None and self._alive:
+            if self.signing_key is not None:
+                signing.touch(self.codec, self.boot_time + self._t)
             self._out.append(msg.pack(self.codec))
             self.codec.seq = (self.codec.seq + 1) % 256
+
+    def _set_signing(self, key: bytes | None, timestamp: int) -> None:
+        """Sign everything sent, refuse unsigned input but RADIO_STATUS / RADIO (ArduPilot);
+        None (an all-zero key) turns signing off."""
+        self.signing_key = key
+        for codec in (self.codec, *self._parsers.values()):
+            if key is None:
+                signing.disable(codec)
+            else:
+                signing.enable(codec, key, link_id=0, now=0.0)
+                codec.signing.timestamp = max(codec.signing.timestamp, timestamp)
 
     def _text(self, severity: int, text: str) -> None:
         self._send(self.codec.statustext_encode(severity, text.encode()[:50]))

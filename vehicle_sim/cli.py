@@ -12,6 +12,7 @@ import sys
 import time
 from collections.abc import Sequence
 
+from swarm_common import SwarmError
 from swarm_common.mission import MissionError, load_mission
 from vehicle_sim import SimError
 
@@ -47,6 +48,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seed of the sensor noise (same seed, same detections; default 1)")
     p.add_argument("--speedup", type=float, default=1.0,
                    help="simulated seconds per wall-clock second (default 1)")
+    p.add_argument("--signing-key", metavar="FILE",
+                   help="start with MAVLink 2 signing on, with the key in FILE (as a vehicle "
+                        "provisioned before); otherwise SETUP_SIGNING turns it on")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--port-base", type=int, default=14550, metavar="P",
                        help="vehicle k sends to udpout:127.0.0.1:P+k (default 14550)")
@@ -75,12 +79,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         from vehicle_sim.fleet import Fleet
         from vehicle_sim.server import Runner, links_for
 
-        fleet = Fleet(mission, seed=args.seed)
+        key = None
+        if args.signing_key:
+            from swarm_common.signing import load_key
+
+            key = load_key(args.signing_key)
+        fleet = Fleet(mission, seed=args.seed, signing_key=key)
         from vehicle_sim.server import sitl_tcp_urls
 
         outs = sitl_tcp_urls(len(fleet.vehicles)) if args.tcp else args.out
         links = links_for(fleet, outs, args.port_base)
-    except (MissionError, SimError) as exc:
+    except (MissionError, SimError, SwarmError) as exc:
         print(f"vehicle-sim: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:

@@ -21,7 +21,8 @@ __all__ = ["OWN_LINK", "SHARED_LINK", "Fleet"]
 class Fleet:
     """The mission's vehicles, keyed by system id in ascending order."""
 
-    def __init__(self, mission: Mission, seed: int = 1, start_time: float = 0.0):
+    def __init__(self, mission: Mission, seed: int = 1, start_time: float = 0.0,
+                 signing_key: bytes | None = None):
         if mission.truth is None:
             raise MissionError(f"mission {mission.name!r}: truth: missing; the simulator needs "
                                "the ground truth (targets and threats)")
@@ -30,7 +31,8 @@ class Fleet:
         self.grid = GridFrame(mission.grid, mission.origin)
         self.world = World(self.grid, mission.sensor, mission.truth, mission.events)
         self.vehicles: dict[int, SimVehicle] = {
-            u.sysid: SimVehicle(mission, u, self.world, seed=seed, boot_time=start_time)
+            u.sysid: SimVehicle(mission, u, self.world, seed=seed, boot_time=start_time,
+                                signing_key=signing_key)
             for u in sorted(mission.uavs, key=lambda u: u.sysid)
         }
 

@@ -78,6 +78,9 @@ class MavlinkHandlers:
     origin: LatLon
     ground_alt: float
     scans: list[Scan]
+    signing_key: bytes | None
+    refused_unsigned: int
+    _set_signing: Callable[[bytes | None, int], None]
     kept_scans: Any  # OrderedDict scan_seq -> report messages
     shots: dict[tuple[int, int], tuple[int, int]]
     _scan_reports: Callable[..., list[Any]]
@@ -108,6 +111,7 @@ class MavlinkHandlers:
             "COMMAND_ACK": _ignore, "SEARCH_SCAN": _ignore, "SEARCH_THREAT": _ignore,
             "SEARCH_MISSION": _ignore, "SEARCH_DECISION": _ignore, "SEARCH_TARGET": _ignore,
             "BAD_DATA": self._on_bad_data,
+            "SETUP_SIGNING": self._on_setup_signing,
         }
         commands: dict[int, CommandHandler] = {
             _m.MAV_CMD_DO_SET_MODE: self._cmd_do_set_mode,
@@ -129,6 +133,20 @@ class MavlinkHandlers:
     # ------------------------------------------------------------------ messages
     def _on_bad_data(self, msg: Any) -> None:
         self.bad_packets += 1
+        if "signature" in str(getattr(msg, "reason", "")):
+            self.refused_unsigned += 1
+
+    def _on_setup_signing(self, msg: Any) -> None:
+        """SETUP_SIGNING: the key and initial timestamp, kept and used at once on every link;
+        an all-zero key and timestamp turns signing off. Once signing is on, only a packet
+        signed with the current key gets here (the parser refuses the rest)."""
+        if not self._for_me(msg):
+            return
+        key = bytes(msg.secret_key)
+        if not any(key) and msg.initial_timestamp == 0:
+            self._set_signing(None, 0)
+            return
+        self._set_signing(key, int(msg.initial_timestamp))
 
     def _on_heartbeat(self, msg: Any) -> None:
         if msg.get_srcSystem() == int(self.params["SYSID_MYGCS"]):
