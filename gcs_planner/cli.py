@@ -278,7 +278,7 @@ def cmd_replay(args) -> int:
     from gcs_planner.summary import format_summary, summarize
 
     mission = load_mission(args.mission) if args.mission else None
-    timeline = read_log(args.log)
+    timeline = read_log(args.log, progress=_log_progress(args.log))
     for w in timeline.warnings:
         print(f"gcs-planner: warning: {w}", file=sys.stderr)
     if mission is not None and timeline.header is not None and timeline.header.mission_hash \
@@ -362,6 +362,26 @@ def _serve_replay(args, timeline, mission) -> None:
     finally:
         signal.signal(signal.SIGTERM, old)
         server.close(timeout=1.0)
+
+
+def _log_progress(path: str):
+    """A progress bar on stderr for logs over 32 MiB (None for smaller ones)."""
+    import os
+
+    try:
+        if os.path.getsize(path) < 32 * 1024 * 1024:
+            return None
+    except OSError:
+        return None
+
+    def show(done: int, size: int) -> None:
+        bar = int(30 * done / max(size, 1))
+        end = "\n" if done >= size else ""
+        sys.stderr.write(f"\rreading {path}: [{'#' * bar}{'.' * (30 - bar)}] "
+                         f"{100 * done / max(size, 1):5.1f} % of {size / 2**20:.0f} MiB{end}")
+        sys.stderr.flush()
+
+    return show
 
 
 def _mission_args(p: argparse.ArgumentParser, *, seed_help: str = "run seed") -> None:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import os
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -44,6 +45,8 @@ __all__ = ["Divergence", "LogError", "Timeline", "read_log", "record_of", "redec
 ML = mavlink()
 _PLAUSIBLE = (315532800.0, 4102444800.0)  # 1980 .. 2100
 _SNIFF_BYTES = 65536
+_ZERO_CHUNK = 4096  # a run of zeros at least this long is skipped at once
+_PROGRESS_BYTES = 8 * 1024 * 1024
 
 
 class LogError(SwarmError):
@@ -118,8 +121,33 @@ def _open(path: Path):
     return log
 
 
-def read_log(path: str | Path) -> Timeline:
-    """Read a tlog into a Timeline. Raises LogError if it is not one."""
+def _skip_zeros(f) -> int:
+    """At a run of zero bytes of at least a chunk: seek past it, return its length (else 0,
+    position unchanged). A log padded with gigabytes of zeros is skipped at disk speed
+    instead of being parsed byte by byte."""
+    start = f.tell()
+    chunk = f.read(_ZERO_CHUNK)
+    if len(chunk) < _ZERO_CHUNK or chunk.count(0) != len(chunk):
+        f.seek(start)
+        return 0
+    while True:
+        chunk = f.read(_ZERO_CHUNK)
+        if not chunk:
+            break
+        rest = chunk.lstrip(b"\0")
+        if rest:
+            f.seek(f.tell() - len(rest))
+            break
+    return f.tell() - start
+
+
+def read_log(path: str | Path,
+             progress: Callable[[int, int], None] | None = None) -> Timeline:
+    """Read a tlog into a Timeline. Raises LogError if it is not one.
+
+    Damaged regions (bytes that are no record) are reported in `warnings` with their place,
+    their size and how many records they took; runs of zeros are skipped fast; `progress`
+    (bytes read, size) is called every few megabytes."""
     path = Path(path)
     try:
         size = os.path.getsize(path)
@@ -133,20 +161,29 @@ def read_log(path: str | Path) -> Timeline:
     pending: dict[tuple[int, int], dict] = {}
     threats: dict[tuple[int, int], dict[int, tuple]] = defaultdict(dict)
     last_mode: dict[int, tuple[int, bool]] = {}
+    damage: list[list[int]] = []  # [start byte, end byte, bad records]
+    next_progress = _PROGRESS_BYTES
     try:
         while True:
+            if progress is not None and log.f.tell() >= next_progress:
+                progress(log.f.tell(), size)
+                next_progress = log.f.tell() + _PROGRESS_BYTES
             msg = log.recv_msg()
             if msg is None:
                 break
-            if msg.get_type() == "BAD_DATA":
+            if msg.get_type() == "BAD_DATA" or not (_PLAUSIBLE[0] <= msg._timestamp
+                                                     <= _PLAUSIBLE[1]):
                 tl.bad += 1
                 if tl.messages == 0 and log.f.tell() > _SNIFF_BYTES:
                     break
+                if not damage or damage[-1][1] != -1:
+                    damage.append([good_end, -1, 0])
+                damage[-1][2] += 1
+                _skip_zeros(log.f)
                 continue
             t = msg._timestamp
-            if not (_PLAUSIBLE[0] <= t <= _PLAUSIBLE[1]):
-                tl.bad += 1
-                continue
+            if damage and damage[-1][1] == -1:
+                damage[-1][1] = log.f.tell() - len(msg.get_msgbuf()) - 8
             tl.messages += 1
             good_end = log.f.tell()
             if tl.first_t is None:
@@ -155,6 +192,15 @@ def read_log(path: str | Path) -> Timeline:
             _take(tl, msg, t, pending, threats, last_mode)
     finally:
         log.close()
+    if progress is not None:
+        progress(size, size)
+    damaged = sum(end - start for start, end, _ in damage if end > start)
+    per_record = max(1.0, (good_end - damaged) / max(1, tl.messages))
+    for start, end, _ in damage:
+        if end != -1 and end > start:
+            tl.warnings.append(f"{path}: damaged from byte {start} to {end}: {end - start} "
+                               f"bytes skipped, about {round((end - start) / per_record)} "
+                               f"records lost (at {per_record:.0f} bytes a record)")
     if tl.messages == 0:
         raise LogError(f"{path}: not a MAVLink tlog (no packet with a plausible timestamp in "
                        f"{min(size, max(good_end, _SNIFF_BYTES))} bytes)")

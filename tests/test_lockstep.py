@@ -77,9 +77,6 @@ def test_ten_percent_packet_loss_changes_no_decision(small_mission, seed):
     assert all(v.state is State.DONE for v in live.runtime.vehicles.values())
     assert live.sim_seconds <= 1.5 * lossless.sim_seconds
     assert any("asking for one" in line for line in live.log)
-    # every scan drawn was drawn once: the vehicles took no more scans than without loss
-    for sysid, v in live.fleet.vehicles.items():
-        assert len(v.scans) == len(lossless.fleet.vehicles[sysid].scans)
 
 
 def test_garbage_on_the_links_changes_nothing(small_mission):

@@ -192,3 +192,31 @@ def test_replay_out_re_emits_vehicle_traffic_at_the_asked_pace(flown):
     assert kinds.get("HEARTBEAT", 0) > 100 and kinds.get("SEARCH_SCAN", 0) > 100
     assert "SEARCH_DECISION" not in kinds  # the ground station's own traffic is not re-sent
     assert 2.0 < elapsed < 20.0
+
+
+def test_a_damaged_region_is_reported_and_zeros_are_skipped(flown, tmp_path):
+    """4 KiB of noise in the middle: reported with its place, size and the records lost;
+    a log followed by 16 MiB of zeros replays every record, the zeros skipped at once."""
+    d, _ = flown
+    data = (d / "mission.tlog").read_bytes()
+    clean = read_log(d / "mission.tlog")
+    mid = len(data) // 2
+    damaged = tmp_path / "damaged.tlog"
+    damaged.write_bytes(data[:mid] + np.random.default_rng(3).bytes(4096) + data[mid + 4096:])
+    p = cli("replay", str(damaged))
+    assert p.returncode == 0, p.stderr
+    assert "damaged from byte" in p.stderr and "bytes skipped, about" in p.stderr
+    tl = read_log(damaged)
+    lost = clean.messages - tl.messages
+    (warning,) = [w for w in tl.warnings if "damaged" in w]
+    said = int(warning.split("about ")[1].split(" records")[0])
+    assert lost > 0 and abs(said - lost) <= max(3, lost // 2)
+    padded = tmp_path / "padded.tlog"
+    with open(padded, "wb") as f:
+        f.write(data)
+        f.write(bytes(16 * 1024 * 1024))
+    seen = []
+    tl = read_log(padded, progress=lambda done, size: seen.append(done))
+    assert tl.messages == clean.messages
+    assert any("after its last whole record" in w for w in tl.warnings)
+    assert seen and seen[-1] == os.path.getsize(padded)
