@@ -127,3 +127,36 @@ def test_a_taken_port_is_refused_and_the_planner_exits_2(capsys, small_mission):
 def test_listening_needs_an_explicit_host():
     with pytest.raises(LinkError, match="give the host"):
         open_link("udpin::14999")
+
+
+def test_vehicle_sim_udpin_keeps_answering_its_ground_station_not_a_stranger():
+    """vehicle-sim listening: the first ground station heard keeps the link; a stranger
+    writing to the port afterwards gets nothing back."""
+    from vehicle_sim.fleet import Fleet
+    from vehicle_sim.server import links_for
+    from vehicle_sim.testing import GroundStation
+    from vehicle_sim.testing import small_mission as sim_mission
+
+    fleet = Fleet(sim_mission(), seed=1)
+    (link,) = links_for(fleet, ["udpin:127.0.0.1:0"], 14550)
+    gcs, forger = _udp(), _udp()
+    hb = GroundStation().heartbeat()
+    try:
+        addr = link.local_address
+        gcs.sendto(hb, addr)
+        now = 0.0
+        for k in range(40):
+            now += 0.1
+            if k % 5 == 0:
+                forger.sendto(hb, addr)
+            time.sleep(0.002)
+            link.read(now)
+            fleet.step(now)
+            link.flush()
+        time.sleep(0.05)
+        to_gcs, to_forger = _drain(gcs), _drain(forger)
+    finally:
+        link.close()
+        gcs.close()
+        forger.close()
+    assert to_gcs and to_forger == []

@@ -6,8 +6,10 @@ Link URLs are pymavlink's connection strings for UDP:
   arrives on that socket as the ground station's replies (what SITL's `--serial0
   udpclient:` does). The ground station listens (`udpin:...` or MAVProxy's
   `--master=udp:...`);
-- `udpin:HOST:PORT`: listen on HOST:PORT and send to the last address heard from (nothing
-  is sent before a ground station has spoken).
+- `udpin:HOST:PORT`: listen on HOST:PORT and send to the ground station's address: the
+  first address heard from, kept while it keeps talking (another address takes over only
+  after `PEER_SILENCE_S` of silence), so a stranger writing to the port gets nothing back;
+  nothing is sent before a ground station has spoken.
 
 `--port-base P` (the default layout) gives vehicle k (0-based, in system-id order) its own
 `udpout:127.0.0.1:P+k`, like one SITL instance per vehicle. With one `--out URL` every
@@ -38,6 +40,7 @@ __all__ = ["Endpoint", "Link", "Runner", "TcpLink", "links_for", "parse_url", "s
 
 MAX_DATAGRAM = 65535
 MAX_READS_PER_SOCKET = 64
+PEER_SILENCE_S = 5.0  # a udpin link moves to another address only after this much silence
 
 
 @dataclass(frozen=True)
@@ -80,6 +83,7 @@ class Link:
     shared: bool
     sock: socket.socket = field(init=False)
     peer: tuple[str, int] | None = field(init=False, default=None)
+    peer_heard: float = field(init=False, default=0.0)  # monotonic time the peer last spoke
 
     def __post_init__(self) -> None:
         ep = self.endpoint
@@ -119,7 +123,10 @@ class Link:
                 continue  # e.g. ICMP port unreachable reported on some systems
             count += 1
             if self.endpoint.kind == "udpin":
-                self.peer = addr
+                heard = time.monotonic()
+                if self.peer is None or addr == self.peer or \
+                        heard - self.peer_heard > PEER_SILENCE_S:
+                    self.peer, self.peer_heard = addr, heard
             self.deliver(data, now)
         return count
 
