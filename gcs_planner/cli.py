@@ -217,6 +217,20 @@ def cmd_run(args) -> int:
         key = load_key(args.signing_key)
     elif args.setup_signing:
         raise MissionError("--setup-signing needs --signing-key FILE (the key to give)")
+    prepare = None
+    if args.resume:
+        from gcs_planner.replay import read_log
+        from gcs_planner.resume import check_log, resume
+
+        timeline = read_log(args.resume)
+        seed = check_log(timeline, mission)
+        if seed != args.seed:
+            print(f"gcs-planner: resuming with the log's seed {seed}", file=sys.stderr)
+        args.seed = seed
+        args.tlog = args.tlog or args.resume
+
+        def prepare(runtime):
+            resume(runtime, timeline)
     from gcs_planner.live import run_live
     from gcs_planner.transport import open_link
 
@@ -237,7 +251,8 @@ def cmd_run(args) -> int:
         result = run_live(mission, links, seed=args.seed, tlog=args.tlog, truth=mission.truth,
                           speedup=args.speedup, interrupt_action=args.on_interrupt,
                           status=_status_printer(), view=view, signing_key=key,
-                          setup_signing=args.setup_signing)
+                          setup_signing=args.setup_signing, prepare=prepare,
+                          append=bool(args.resume) and args.tlog == args.resume)
     finally:
         for link in links:
             link.close()
@@ -473,6 +488,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "signed, unsigned or badly signed ones are dropped and counted")
     p.add_argument("--setup-signing", action="store_true",
                    help="first give each vehicle the key with SETUP_SIGNING")
+    p.add_argument("--resume", metavar="LOG",
+                   help="go on from where this run's tlog stops: agents rebuilt from it, the "
+                        "vehicles taken where they are, the log appended to")
     _view_args(p)
     p.set_defaults(func=cmd_run)
 

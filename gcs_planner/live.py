@@ -48,7 +48,9 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
              status: Callable[[str], None] | None = None,
              log: Callable[[str], None] | None = None,
              view: Callable[[Runtime, dict | None], None] | None = None,
-             signing_key: bytes | None = None, setup_signing: bool = False) -> LiveResult:
+             signing_key: bytes | None = None, setup_signing: bool = False,
+             prepare: Callable[[Runtime], None] | None = None,
+             append: bool = False) -> LiveResult:
     """Fly the mission on `links` until every vehicle is done (or interrupted); with a
     `signing_key`, MAVLink 2 signing (see `Runtime`)."""
     wall0 = time.time()
@@ -65,11 +67,13 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
         mission = dataclasses.replace(mission, planner=dataclasses.replace(
             p, heartbeat_timeout_s=max(p.heartbeat_timeout_s, 1.0 * speedup),
             command_timeout_s=max(p.command_timeout_s, 0.5 * speedup)))
-    writer = TlogWriter(tlog) if tlog else None
+    writer = TlogWriter(tlog, append=append) if tlog else None
     runtime = Runtime(mission.without_truth(), seed, log=log,
                       on_traffic=writer.write if writer else None,
                       signing_key=signing_key, setup_signing=setup_signing)
     runtime.now = now()
+    if prepare is not None:  # e.g. a resumed search (gcs_planner.resume)
+        prepare(runtime)
     for k, link in enumerate(links):
         runtime.add_link(k, link.name, datagram=link.datagram)
     if speedup > 1:

@@ -55,8 +55,12 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
                  stranger: Callable[[float, object], None] | None = None,
                  view: Callable[[Runtime, dict | None], None] | None = None,
                  signing_key: bytes | None = None, vehicle_key: bytes | None = None,
-                 setup_signing: bool = False) -> LockstepResult:
-    """Fly `mission` (with its truth, for the simulator) against the planner in lockstep."""
+                 setup_signing: bool = False, fleet=None, start: float | None = None,
+                 prepare: Callable[[Runtime], None] | None = None) -> LockstepResult:
+    """Fly `mission` (with its truth, for the simulator) against the planner in lockstep.
+
+    `fleet` and `start` go on with vehicles already flying (a restarted planner); `prepare`
+    is given the new runtime before the first tick (e.g. `gcs_planner.resume.resume`)."""
     from vehicle_sim.fleet import Fleet
 
     if mission.truth is None:
@@ -68,11 +72,14 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
         if echo_log:
             print(line)
 
-    now = EPOCH
-    fleet = Fleet(mission, seed=seed, start_time=now, signing_key=vehicle_key)
+    now = EPOCH if start is None else start
+    if fleet is None:
+        fleet = Fleet(mission, seed=seed, start_time=now, signing_key=vehicle_key)
     runtime = Runtime(mission.without_truth(), seed, log=log, on_traffic=on_traffic,
                       signing_key=signing_key, setup_signing=setup_signing)
     runtime.now = now
+    if prepare is not None:
+        prepare(runtime)
     gcs_ends: dict[int, LoopbackEnd] = {}
     vehicle_ends: dict[int, LoopbackEnd] = {}
     sysids = sorted(fleet.vehicles)

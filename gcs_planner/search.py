@@ -187,6 +187,9 @@ class Search:
     # ------------------------------------------------------------------ the loop
     def tick(self, now: float) -> None:
         for s in self.slots.values():
+            if s.frame is None and s.route and s.link.state is State.SEARCHING:
+                s.frame = VehicleFrame(self.grid, s.link.origin)  # resumed on its way home
+                self._send_target(s, now)
             if s.route and s.link.state is State.SEARCHING:
                 self._fly_home(s, now)
             if not (s.active and not s.done):

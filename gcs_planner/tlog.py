@@ -16,12 +16,13 @@ __all__ = ["TlogWriter"]
 
 
 class TlogWriter:
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, append: bool = False):
+        """`append`: go on at the end of an existing log (a resumed run)."""
         from pymavlink import mavutil
 
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._log = mavutil.mavlogfile(str(self.path), write=True)
+        self._log = mavutil.mavlogfile(str(self.path), write=True, append=append)
         self.packets = 0
 
     def write(self, now: float, data: bytes) -> None:

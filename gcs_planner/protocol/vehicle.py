@@ -212,6 +212,10 @@ class VehicleLink:
     params: dict[str, float] = field(default_factory=dict)  # PARAM_VALUEs seen
     gcs_timeout_s: float | None = None  # FS_GCS_TIMEOUT at least this (sped-up simulators)
     _param_asked_at: float | None = None
+    # resuming a search (gcs_planner.resume): a vehicle found flying goes from GUIDED
+    # straight back to SEARCHING; one whose search had ended is sent home
+    resume: bool = False
+    resume_done: bool = False
 
     # ------------------------------------------------------------ derived facts
     @property
@@ -381,7 +385,13 @@ class VehicleLink:
         if self.state is State.FAILSAFE:
             self._drive_failsafe()
         if step.done(self):
-            self._enter(step.next)
+            if self.resume_done and self.state is State.CONNECTING:
+                self.end_search()
+            elif self.resume and self.state is State.GUIDED and self.armed and self.airborne:
+                self.log(f"UAV {self.sysid}: flying; back to the search where it was")
+                self._enter(State.SEARCHING)
+            else:
+                self._enter(step.next)
             return
         limit = step.timeout(self)
         if limit is not None and now - self.entered_at > limit:

@@ -1,0 +1,66 @@
+"""Resume: a planner killed mid-search, restarted with --resume on its log, goes on from
+where the log stops with the vehicles where they are, and the whole mission's decisions and
+summary are the uninterrupted run's."""
+
+from __future__ import annotations
+
+import pytest
+
+from gcs_planner import cli
+from gcs_planner.lockstep import EPOCH, run_lockstep
+from gcs_planner.replay import LogError, read_log, record_of, redecide
+from gcs_planner.resume import check_log, resume
+from gcs_planner.tlog import TlogWriter
+from vehicle_sim.fleet import Fleet
+
+KEYS = ("coverage", "coverage_curve", "targets_found", "false_targets", "threat_incursions",
+        "collisions", "steps", "vehicles", "vehicles_lost", "decisions", "confirmed_cells")
+
+
+def test_resume_after_a_kill_mid_search_equals_the_uninterrupted_run(small_mission, tmp_path):
+    full = run_lockstep(small_mission, 1)
+    log = tmp_path / "run.tlog"
+    fleet = Fleet(small_mission, seed=1, start_time=EPOCH)
+    writer = TlogWriter(log)
+    first = run_lockstep(small_mission, 1, fleet=fleet, on_traffic=writer.write,
+                         max_sim_seconds=400)  # the planner dies here, mid-search
+    writer.close()
+    assert 0 < first.runtime.search.round_step < small_mission.steps
+    t = EPOCH + 400.0
+    for _ in range(80):  # 8 s without a ground station: the vehicles hover where they were
+        t += 0.1
+        fleet.step(t)
+        fleet.outgoing()
+    timeline = read_log(log)
+    assert check_log(timeline, small_mission) == 1
+    size = log.stat().st_size
+    writer = TlogWriter(log, append=True)
+    second = run_lockstep(small_mission, 1, fleet=fleet, start=t, on_traffic=writer.write,
+                          prepare=lambda rt: resume(rt, timeline))
+    writer.close()
+    assert second.runtime.completed
+    assert any("flying; back to the search" in line for line in second.log)
+    assert not any("takeoff" in line for line in second.log)  # taken where they were
+    assert second.record.paths() == full.record.paths()
+    for sysid, v in full.record.vehicles.items():
+        assert second.record.vehicles[sysid].rules == v.rules
+    for key in KEYS:
+        assert second.summary[key] == full.summary[key], key
+    # the log was appended to, and the whole of it replays to the same decisions
+    assert log.stat().st_size > size
+    whole = read_log(log)
+    assert redecide(whole, small_mission).divergence is None
+    assert record_of(whole, small_mission).paths() == full.record.paths()
+
+
+def test_resume_refuses_a_log_of_another_mission(small_mission, paper_mission, tmp_path):
+    log = tmp_path / "run.tlog"
+    writer = TlogWriter(log)
+    run_lockstep(small_mission, 1, on_traffic=writer.write, max_sim_seconds=200)
+    writer.close()
+    with pytest.raises(LogError, match="another mission"):
+        check_log(read_log(log), paper_mission)
+    not_a_log = tmp_path / "x.tlog"
+    not_a_log.write_bytes(b"hello" * 100)
+    assert cli.main(["run", "missions/small.yaml", "--resume", str(not_a_log)]) == 2
+    assert cli.main(["run", "missions/paper.yaml", "--resume", str(log)]) == 2
