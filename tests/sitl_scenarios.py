@@ -181,7 +181,50 @@ def scenario_sigkill() -> dict:
             fleet.stop()
 
 
-SCENARIOS = {"boot": scenario_boot, "sigkill": scenario_sigkill}
+def _acked(conn, command: int, timeout: float = 4.0) -> int | None:
+    """Send COMMAND_LONG REQUEST_MESSAGE(AUTOPILOT_VERSION) and wait for its ack."""
+    conn.mav.command_long_send(conn.target_system or 1, 1, command, 0, 148, 0, 0, 0, 0, 0, 0)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        msg = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.5)
+        if msg is not None and msg.command == command:
+            return msg.result
+    return None
+
+
+def scenario_signing() -> dict:
+    """SETUP_SIGNING on SERIAL0 gives SITL a key; on SERIAL1 it then signs its heartbeats,
+    refuses an unsigned command and one signed with a wrong key, and answers one signed with
+    the key (ArduPilot's rules, against which vehicle-sim is written)."""
+    from swarm_common import signing
+
+    key, wrong = bytes(range(32)), bytes(32 * [7])
+    with tempfile.TemporaryDirectory() as d:
+        sitl = Sitl.start(find_arducopter(), workdir=d, instance=0, sysid=1, home=HOME)
+        try:
+            sitl.wait_listening()
+            conn0 = connect(sitl.url)
+            conn0.wait_heartbeat(timeout=30)
+            conn0.mav.setup_signing_send(1, 1, list(key), signing.timestamp_of(time.time()))
+            time.sleep(1.0)
+            conn1 = connect(sitl.url_serial1)
+            conn1.target_system = 1
+            unsigned = _acked(conn1, 512)
+            signing.enable(conn1.mav, wrong, link_id=3, now=time.time())
+            wrong_key = _acked(conn1, 512)
+            signing.enable(conn1.mav, key, link_id=3, now=time.time())
+            signed = _acked(conn1, 512)
+            hb = conn1.recv_match(type="HEARTBEAT", blocking=True, timeout=5)
+            out = {"unsigned": unsigned, "wrong_key": wrong_key, "signed": signed,
+                   "heartbeat_signed": bool(hb is not None and hb.get_signed())}
+            conn0.close()
+            conn1.close()
+            return out
+        finally:
+            sitl.stop()
+
+
+SCENARIOS = {"boot": scenario_boot, "sigkill": scenario_sigkill, "signing": scenario_signing}
 
 
 def main(argv: list[str]) -> int:

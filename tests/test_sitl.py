@@ -171,3 +171,11 @@ def test_payloads_that_drop_scans_neither_stall_nor_crash_the_planner(tmp_path):
     assert "Traceback" not in err
     live = json.loads(summary.read_text())
     assert live["vehicles_lost"] == 0
+
+def test_sitl_enforces_signing_as_vehicle_sim_does():
+    """ArduCopter itself, given a key by SETUP_SIGNING: unsigned and wrong-key commands get
+    no answer, a signed one is answered, and its own packets are signed."""
+    r = run_scenario("signing")
+    assert r["unsigned"] is None and r["wrong_key"] is None
+    assert r["signed"] == 0  # MAV_RESULT_ACCEPTED
+    assert r["heartbeat_signed"]
