@@ -170,6 +170,10 @@ def _finish_live(args, mission, result, extra_files=None) -> int:
     print(format_summary(result.summary))
     print(f"flown in {result.wall_seconds:.1f} s of wall time "
           f"({result.sim_seconds:.0f} s of vehicle time)")
+    rt = result.runtime
+    if getattr(rt, "refused_packets", 0) or getattr(rt, "second_sources", None):
+        print(f"trust: {rt.refused_packets} packets dropped for signing, "
+              f"{sum(rt.second_sources.values())} from a second source of a system id")
     for name, path in (extra_files or {}).items():
         print(f"{name}: {path}")
     if getattr(args, "tlog", None):
