@@ -121,6 +121,7 @@ class Runtime:
         # per UAV, the component that reports its scans and the link it was heard on: scan
         # triggers go there (a payload's camera component, or the autopilot in vehicle-sim)
         self.scan_source: dict[int, tuple[int, int]] = {}
+        self.scan_dest: dict[int, object] = {}  # ... and its address on a listening link
         self.now = 0.0
         self.interrupted: str | None = None
         # each vehicle's reported positions, (t, lat, lon, height) as the tlog stores them
@@ -266,7 +267,8 @@ class Runtime:
             return
         if v is not None:
             where, bound = (link_id, source), self.vehicle_where.get(src)
-            if bound is not None and bound != where and not (
+            if bound is not None and bound != where and msg.get_srcComponent() == v.compid \
+                    and not (
                     mtype == "HEARTBEAT" and msg.type != ML.MAV_TYPE_GCS
                     and v.state is not State.CONNECTING and v.last_heartbeat is not None
                     and self.now - v.last_heartbeat > self.mission.planner.heartbeat_timeout_s):
@@ -303,6 +305,7 @@ class Runtime:
                 self.log(f"UAV {src}: scans from component {comp} on link "
                          f"{self.links[link_id].name}; scan triggers go there")
                 self.scan_source[src] = (comp, link_id)
+                self.scan_dest[src] = source
         if comp != v.compid and mtype not in _ANY_COMPONENT:
             return  # another component of that vehicle (camera, gimbal ...)
         if mtype == "HEARTBEAT":
@@ -378,14 +381,17 @@ class Runtime:
         north, east = slot.target_local  # the cell's centre (or the launch point) in its frame
         self.vehicles[sysid].fly_to(north, east, -altitude)
 
-    def _trigger_scan(self, sysid: int, identity: int) -> None:
+    def _trigger_scan(self, sysid: int, identity: int = 0) -> None:
         """DIGICAM_CONTROL shoot, with its command identity (param6), to the component that
         reports this vehicle's scans."""
         v = self.vehicles[sysid]
         comp, link_id = self.scan_source.get(sysid, (v.compid, self.vehicle_link.get(sysid)))
         if link_id is not None:
+            where = self.vehicle_where.get(sysid)
+            dest = self.scan_dest.get(sysid, where[1] if where else None)
             self._send(link_id, ML.MAVLink_command_long_message(
-                sysid, comp, ML.MAV_CMD_DO_DIGICAM_CONTROL, 0, 0, 0, 0, 0, 1, identity, 0))
+                sysid, comp, ML.MAV_CMD_DO_DIGICAM_CONTROL, 0, 0, 0, 0, 0, 1, identity, 0),
+                dest)
 
     def _request_scan(self, sysid: int) -> bool:
         """Ask for the latest scan again (REQUEST_MESSAGE SEARCH_SCAN, param2 -1), where the

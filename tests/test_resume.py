@@ -27,7 +27,7 @@ def test_resume_after_a_kill_mid_search_equals_the_uninterrupted_run(small_missi
     writer.close()
     assert 0 < first.runtime.search.round_step < small_mission.steps
     t = EPOCH + 400.0
-    for _ in range(80):  # 8 s without a ground station: the vehicles hover where they were
+    for _ in range(30):  # 3 s without a ground station (less than FS_GCS_TIMEOUT): they hover
         t += 0.1
         fleet.step(t)
         fleet.outgoing()

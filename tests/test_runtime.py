@@ -131,7 +131,8 @@ def test_a_scan_that_never_comes_is_asked_for_a_bounded_number_of_times(small_mi
     rt.add_link(0, "test")
     search = rt.search
     asked = []
-    search.out.trigger_scan = asked.append
+    search.out.trigger_scan = lambda sysid, identity=0: asked.append(sysid)
+    search.out.request_scan = lambda sysid: asked.append(sysid) or True  # "resend it"
     s = search.slots[1]
     for slot in search.slots.values():  # every UAV searching, at its cell (shared origin)
         slot.link.state = State.SEARCHING
@@ -149,7 +150,7 @@ def test_a_scan_that_never_comes_is_asked_for_a_bounded_number_of_times(small_mi
         t += 0.5
         search.tick(t)
     assert search.round_step == 1, "the round never went on"
-    assert asked == [1, 1]  # two triggers, then no more
+    assert asked == [1, 1]  # asked twice (resend, trigger), then no more
     assert any("deciding without it" in line for line in lines)
     assert s.step == 1 and search.slots[2].step == 1  # all decided in one round
     assert len(search.record.scans) == 2  # no scan was invented for UAV 1
