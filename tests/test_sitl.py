@@ -156,9 +156,16 @@ def test_sigkill_of_the_planner_sends_every_sitl_copter_home():
 
 def test_payloads_that_drop_scans_neither_stall_nor_crash_the_planner(tmp_path):
     """The payloads lose 70 % of their scans (triggered ones too): the planner asks again a
-    bounded number of times, decides without the scan when none comes, and the mission ends
-    with every copter home and disarmed."""
-    mission_path = ROOT / "missions" / "sitl.yaml"
+    bounded number of times (once, here), decides without the scan when none comes, and the
+    mission ends with every copter home and disarmed."""
+    import dataclasses
+
+    from swarm_common.mission import dump_mission, load_mission
+
+    mission = load_mission(ROOT / "missions" / "sitl.yaml")
+    mission_path = tmp_path / "drop.yaml"  # one trigger per missing scan: a shorter test
+    dump_mission(dataclasses.replace(mission, planner=dataclasses.replace(
+        mission.planner, scan_retries=1)), mission_path)
     summary = tmp_path / "drop.json"
     proc = subprocess.run(
         [sys.executable, "-m", "gcs_planner.cli", "sitl", str(mission_path), "--speedup", "10",
