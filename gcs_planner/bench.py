@@ -45,6 +45,7 @@ class Method:
 
 # Every method a benchmark runs, in table order (one line each: a new method is one more).
 METHODS = (
+    Method("Sweep (ours, default)", "sweep", 2),
     Method("ACOAPF Case 1", "acoapf", 1),
     Method("ACOAPF Case 2", "acoapf", 2),
     Method("Lawnmower", "lawnmower", 2),
