@@ -4,7 +4,9 @@ A UAV decision step is everything one agent does per step: take its own scan and
 neighbours' (Eq. 6, searched map), the pheromone upkeep (Eq. 10-12) and the decision
 (Eq. 7-8, 13-14, N_T, constraints). World scans and scoring are not counted.
 
-    .venv/bin/python benchmarks/bench_decide.py [--steps N] [--large-steps N]
+    .venv/bin/python benchmarks/bench_decide.py [--steps N] [--large-steps N] [--method M ...]
+
+Each case for the paper's ant (`acoapf`, Case 2) and for the default `sweep`, with the ratio.
 
 Cases: the paper's 10 UAVs on 100 x 100 (200 steps), and 100 UAVs on 1000 x 1000 cells
 (1 km cells, launched along the south edge; 200 steps unless told otherwise).
@@ -68,18 +70,33 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--large-steps", type=int, default=200)
+    parser.add_argument("--method", action="append", choices=("acoapf", "sweep"),
+                        help="method(s) to time (default: both)")
     args = parser.parse_args()
-    paper = load_mission(ROOT / "missions" / "paper.yaml")
-    paper = dataclasses.replace(paper, name="paper: 10 UAVs on 100 x 100")
-    rows = [measure(paper, args.steps), measure(large_mission(paper, 100, 1000), args.large_steps)]
-    print("| case | UAV steps | ms per UAV step | agent memory | RSS growth | run time |")
-    print("|---|---:|---:|---:|---:|---:|")
-    for r in rows:
-        print(f"| {r['case']} | {r['uavs'] * r['steps']} | {r['ms_per_uav_step']:.3f} | "
-              f"{r['map_bytes_per_agent'] / 2**20:.2f} MiB | {r['rss_growth_mb']:.0f} MiB | "
-              f"{r['run_seconds']:.1f} s |")
-    ratio = rows[1]["ms_per_uav_step"] / rows[0]["ms_per_uav_step"]
-    print(f"\nper-step cost, 1000 x 1000 against 100 x 100: {ratio:.2f}x for 100x the cells")
+    base = load_mission(ROOT / "missions" / "paper.yaml")
+    print("| method | case | UAV steps | ms per UAV step | agent memory | RSS growth | run time |")
+    print("|---|---|---:|---:|---:|---:|---:|")
+    per_method = {}
+    for method in args.method or ["acoapf", "sweep"]:
+        paper = dataclasses.replace(base, name="paper: 10 UAVs on 100 x 100", method=method,
+                                    case=2)
+        rows = [measure(paper, args.steps),
+                measure(large_mission(paper, 100, 1000), args.large_steps)]
+        per_method[method] = rows
+        for r in rows:
+            print(f"| {method} | {r['case']} | {r['uavs'] * r['steps']} | "
+                  f"{r['ms_per_uav_step']:.3f} | {r['map_bytes_per_agent'] / 2**20:.2f} MiB | "
+                  f"{r['rss_growth_mb']:.0f} MiB | {r['run_seconds']:.1f} s |", flush=True)
+    print()
+    for method, rows in per_method.items():
+        ratio = rows[1]["ms_per_uav_step"] / rows[0]["ms_per_uav_step"]
+        print(f"{method}: per-step cost, 1000 x 1000 against 100 x 100: {ratio:.2f}x for 100x "
+              "the cells")
+    if len(per_method) == 2:
+        a, s = per_method["acoapf"], per_method["sweep"]
+        print("sweep against acoapf, per UAV step: "
+              + ", ".join(f"{s[k]['ms_per_uav_step'] / a[k]['ms_per_uav_step']:.2f}x"
+                          for k in range(2)) + " (100 x 100, 1000 x 1000)")
 
 
 if __name__ == "__main__":
