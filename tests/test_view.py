@@ -151,6 +151,13 @@ def test_replay_frames_follow_the_log(lockstep_run):
         assert v["x"] == pytest.approx(x, abs=0.01) and v["y"] == pytest.approx(y, abs=0.01)
         assert v["state"] == "searching"
     assert replay.frame(-5)["t"] == 0 and replay.frame(1e9)["t"] == replay.span
+    # the agents re-run on the logged scans hold, at the end, the live agents' maps
+    live = lockstep_run[2].frames[-1]["maps"]["1"]
+    assert replay.frame(replay.span, maps_for=[1])["maps"]["1"] == live
+    early = replay.frame(replay.span / 4, maps_for=[1])["maps"]["1"]  # back in time again
+    assert early["tpm"] != live["tpm"]
+    assert replay.frame(replay.span, maps_for=[1])["maps"]["1"] == live
+    assert not ReplayState(tl).frame(t, maps_for=[1])["maps_available"]  # needs the mission
 
 
 # ---------------------------------------------------------------------------- the browser
@@ -295,6 +302,9 @@ def test_view_in_a_real_browser(tmp_path):
             assert len(moved) == 3, positions
             assert 0 < float(page.evaluate("window.gcsView.frame.coverage")) \
                 <= summary["coverage"]
+            page.select_option("#layer", "1:tpm")  # the re-run agents' maps
+            page.wait_for_function("window.gcsView.frame.maps['1'] !== undefined",
+                                   timeout=10000)
             page.click("#play")
             t0 = page.evaluate("window.gcsView.frame.t")
             page.wait_for_function(f"window.gcsView.frame.t > {t0} + 5", timeout=5000)
@@ -306,6 +316,10 @@ def test_view_in_a_real_browser(tmp_path):
             assert not errors, errors
             browser.close()
         assert _stop(replay) == 0
+    except Exception as exc:  # say what the commands said: the browser's error alone is mute
+        logs = "".join(f"\n--- {p.name} ---\n{p.read_text()[-3000:]}"
+                       for p in sorted(tmp_path.glob("*.err")))
+        raise AssertionError(f"{exc}{logs}") from exc
     finally:
         for proc in (demo, replay):
             if proc is not None and proc.poll() is None:

@@ -300,7 +300,7 @@ class ViewServer:
                 elif not c.get("dirty", True):
                     continue
                 c["dirty"] = False
-                frame = self.replay.frame(c["t"])
+                frame = self.replay.frame(c["t"], () if page.maps is None else (page.maps,))
                 frame["cursor"] = {"playing": c["playing"], "speed": c["speed"]}
                 text = json.dumps(frame, separators=(",", ":"))
             try:

@@ -9,7 +9,8 @@ Two sources give frames of one shape, so one page draws both:
   short trail per vehicle, the coverage curve so far), updated incrementally, so a frame
   costs little even with 100 vehicles.
 - `ReplayState.frame(t, ...)` rebuilds the same frame at any time of a mission log (a
-  `replay.Timeline`), from the log alone.
+  `replay.Timeline`), from the log alone; with the mission file, also each UAV's maps, from
+  fresh agents fed the logged scans (`replay.Rerun`, as `--redecide` does).
 
 Every frame is whole (a page that connects late, or that missed frames, has everything).
 Fields: `kind` (live or replay), `mission` (name, cols, rows, cell_size, steps, case, method,
@@ -36,6 +37,7 @@ import numpy as np
 
 from gcs_planner.acoapf.agent import Rule
 from gcs_planner.summary import coverage_curve
+from swarm_common import SwarmError
 from swarm_common.geo import LatLon
 from swarm_common.grid import GridFrame, footprint_offsets
 from swarm_common.mission import Mission, Truth
@@ -246,7 +248,7 @@ class ReplayState:
     """Frames of a mission log at any time: `frame(t)`, t in seconds from the log's start."""
 
     def __init__(self, timeline, mission: Mission | None = None, *, spread: dict | None = None):
-        from gcs_planner.replay import effective_header, grid_of, record_of
+        from gcs_planner.replay import Rerun, effective_header, grid_of, record_of
 
         tl = timeline
         h = effective_header(tl, mission)
@@ -329,6 +331,11 @@ class ReplayState:
             times.append(e[0])
             mine.append(e)
         self._confirmed_t = [c[0] for c in self._confirmed]
+        # the agents' maps: fresh agents fed the logged batches (needs the mission's
+        # parameters); a batch counts from the time of its last journal entry
+        self._rerun = Rerun(tl, mission) if mission is not None and tl.journal else None
+        self._batch_t = ([max(float(m._timestamp) for _, m in b) for b in self._rerun.batches]
+                         if self._rerun is not None else [])
 
     def _vehicle(self, sysid: int, t: float) -> dict:
         x = y = None
@@ -375,8 +382,32 @@ class ReplayState:
                 "state": state, "mode": mode, "armed": armed, "step": step, "cell": cell,
                 "target": target, "trail": trail}
 
-    def frame(self, t: float) -> dict:
-        """The whole picture `t` seconds into the log (clamped to the log)."""
+    def _maps(self, at: float, maps_for) -> dict:
+        rerun = self._rerun
+        if rerun is None or not maps_for:
+            return {}
+        n = bisect.bisect_right(self._batch_t, at)
+        if n < rerun.done:  # going back: start again (a whole paper mission takes ~1 s)
+            rerun.reset()
+        try:
+            while rerun.done < n:
+                rerun.step()
+        except SwarmError:  # a scan the journal names is missing: no maps past it
+            self._rerun = None
+            return {}
+        out = {}
+        for sysid in maps_for:
+            agent = rerun.agents.get(sysid)
+            tpm, pher = getattr(agent, "tpm", None), getattr(agent, "pheromone", None)
+            if tpm is not None and pher is not None:
+                out[str(sysid)] = {"tpm": _bytes(tpm.full(rerun.steps[sysid]), 0.0, 1.0),
+                                   "pheromone": _bytes(pher.full(), pher.lo, pher.hi),
+                                   "pheromone_range": [pher.lo, pher.hi]}
+        return out
+
+    def frame(self, t: float, maps_for=()) -> dict:
+        """The whole picture `t` seconds into the log (clamped to the log); the maps of the
+        UAVs in `maps_for` as their agents, re-run on the logged scans, had them then."""
         t = min(max(t, 0.0), self.span)
         at = self.t0 + t
         n = bisect.bisect_right(self._times, at)
@@ -394,4 +425,5 @@ class ReplayState:
             "vehicles": [self._vehicle(s, at) for s in self._info["uavs"]],
             "rules": {name: (self._rules[n - 1].get(name, 0) if n else 0)
                       for name in RULE_NAMES.values()},
-            "links": [], "maps": {}, "maps_available": False, "final": None}
+            "links": [], "maps": self._maps(at, maps_for),
+            "maps_available": self._rerun is not None, "final": None}

@@ -78,7 +78,7 @@ function drawCells(f) {
   }
   ctx.putImageData(img, 0, 0);
   const note = $("layer-note");
-  if (!f.maps_available) note.textContent = "per-UAV maps: live runs only";
+  if (!f.maps_available) note.textContent = "per-UAV maps: give replay --mission";
   else if (chosen && !maps) note.textContent = "waiting for the map …";
   else note.textContent = "";
 }
