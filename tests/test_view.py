@@ -84,6 +84,12 @@ def test_spread_of_bench_names_the_file(small_mission):
         spread_of_bench({"mission": "small"}, acoapf, "b.json")
     assert spread_of_bench(data, dataclasses.replace(acoapf, case=1)) is None
     assert spread_of_bench(data, dataclasses.replace(acoapf, method="lawnmower")) is None
+    # the default method's rows, under the label the bench writes them with
+    from gcs_planner.bench import METHODS
+
+    label = next(m.label for m in METHODS if m.method == "sweep")
+    ours = {"mission": "small", "rows": [{"method": label, "coverage_curve": c} for c in curves]}
+    assert spread_of_bench(ours, small_mission)["runs"] == 2
 
 
 @pytest.fixture(scope="module")

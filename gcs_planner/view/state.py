@@ -89,9 +89,6 @@ def _mission_info(name: str, cols: int, rows: int, cell_size: float, steps: int,
 
 
 # the row labels `gcs-planner bench` gives each search method
-_BENCH_LABELS = {"lawnmower": "Lawnmower", "random": "Random walk"}
-
-
 def spread_of_bench(data: dict, mission: Mission, source: str = "bench JSON") -> dict | None:
     """The headless spread of coverage per step from `gcs-planner bench --json` output.
 
@@ -104,9 +101,10 @@ def spread_of_bench(data: dict, mission: Mission, source: str = "bench JSON") ->
     if data.get("mission") != mission.name:
         raise ValueError(f"{source}: mission: {data.get('mission')!r} is not the mission "
                          f"flown ({mission.name!r})")
-    label = _BENCH_LABELS.get(mission.method, mission.method)
-    if mission.method == "acoapf":
-        label = f"ACOAPF Case {mission.case}"
+    from gcs_planner.bench import METHODS  # the labels the bench wrote its rows under
+
+    label = next((m.label for m in METHODS if m.method == mission.method
+                  and (m.method != "acoapf" or m.case == mission.case)), mission.method)
     curves = [r["coverage_curve"] for r in data["rows"] if isinstance(r, dict)
               and str(r.get("method", "")).lower() == label.lower() and r.get("coverage_curve")]
     if not curves:
