@@ -4,7 +4,9 @@ The decision-level summary scores the cells the UAVs were sent to; these score w
 flew: the closest any two airborne vehicles came (in 3-D: homing UAVs fly on their own
 levels above the search), losses of separation (closer than d_min horizontally while
 within LEVEL_BAND_M of each other's height, i.e. on the same level), entries into threat
-discs, distance flown.
+discs, distance flown, and the time spent moving over the ground faster than MOVING_MPS
+(pymavlink's `mavflighttime.py` calls that "time in air"; the figures agree with it run on
+each vehicle's share of the tlog, see the README).
 Input is each vehicle's GLOBAL_POSITION_INT track in mission-frame metres, as the live
 runtime received it and as the tlog holds it, so both give the same figures.
 """
@@ -20,6 +22,7 @@ __all__ = ["flight_figures"]
 AIRBORNE_M = 5.0  # below this height a vehicle is on the ground, not flying
 LEVEL_BAND_M = 5.0  # vehicles closer than this in height fly at the same level
 FRESH_S = 1.0  # two positions this close in time are compared
+MOVING_MPS = 3.0  # faster than this over the ground a vehicle is moving (mavflighttime's 3)
 
 
 def flight_figures(tracks: dict[int, list[tuple[float, float, float, float]]],
@@ -47,13 +50,18 @@ def flight_figures(tracks: dict[int, list[tuple[float, float, float, float]]],
             else:
                 close_pairs.discard(pair)
     distance = 0.0
+    moving = 0.0
     for pts in tracks.values():
-        for (_, x0, y0, _), (_, x1, y1, _) in zip(pts, pts[1:], strict=False):
-            distance += math.hypot(x1 - x0, y1 - y0)
+        for (t0, x0, y0, _), (t1, x1, y1, _) in zip(pts, pts[1:], strict=False):
+            step = math.hypot(x1 - x0, y1 - y0)
+            distance += step
+            if t1 > t0 and step > MOVING_MPS * (t1 - t0):
+                moving += t1 - t0
     out = {
         "flown_min_separation_m": None if best == math.inf else best,
         "flown_separation_violations": events,
         "flown_distance_km": distance / 1000.0,
+        "flown_moving_s": moving,
         "flown_threat_incursions": None,
     }
     if truth is not None:

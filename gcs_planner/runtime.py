@@ -111,6 +111,7 @@ class Runtime:
         self.vehicle_where: dict[int, tuple[int, object]] = {}
         self.second_sources: dict[int, int] = {}  # sysid -> packets from a second source
         self._told: set[tuple] = set()  # reports given once
+        self._seq = 0
         self._unknown: set[int] = set()
         # other ground stations heard (system id -> link name): who may have taken a vehicle
         self.other_gcs: dict[int, str] = {}
@@ -158,8 +159,12 @@ class Runtime:
     def _send(self, link_id: int, msg, dest: object = None) -> None:
         link = self.links[link_id]
         signing.touch(link.codec, self.now)
+        # one sequence for the ground station whatever the link ("components increment
+        # the value for each message sent"), so the tlog, which holds every link, shows
+        # no loss in mavloss
+        link.codec.seq = self._seq
         data = msg.pack(link.codec)
-        link.codec.seq = (link.codec.seq + 1) % 256
+        self._seq = (self._seq + 1) % 256
         link.tx += 1
         self._out.append((link_id, data, dest))
         if self.on_traffic is not None and msg.get_type() != "SETUP_SIGNING":

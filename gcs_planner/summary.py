@@ -310,7 +310,10 @@ def format_summary(summary: dict) -> str:
     if f:
         sep = f["flown_min_separation_m"]
         inc = f["flown_threat_incursions"]
-        lines.append(f"  flown           {f['flown_distance_km']:.1f} km, closest approach "
+        moving = f.get("flown_moving_s")
+        lines.append(f"  flown           {f['flown_distance_km']:.1f} km"
+                     + ("" if moving is None else f" in {moving:.0f} s moving")
+                     + ", closest approach "
                      + ("n/a" if sep is None else f"{sep:.1f} m")
                      + f", separation losses {f['flown_separation_violations']}"
                      + ("" if inc is None else f", threat entries {inc}"))
