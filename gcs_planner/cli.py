@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 from pathlib import Path
 
@@ -113,6 +114,8 @@ def cmd_bench(args) -> int:
 
 
 def _status_printer():
+    if logging.getLogger("gcs_planner").getEffectiveLevel() > logging.INFO:
+        return None  # -q: no status line either
     tty = sys.stderr.isatty()
     state = {"last": 0.0}
 
@@ -403,6 +406,22 @@ def _log_progress(path: str):
     return show
 
 
+def cmd_dialect(args) -> int:
+    from swarm_common.dialect import XML_PATH, install, write_mdef
+
+    if args.mdef:
+        folder = write_mdef(args.mdef).parent
+        print(f"message definitions: {folder}/v1.0 (acoapf.xml and what it includes)")
+        print(f"for another pymavlink:  export MDEF={folder.resolve()} MAVLINK20=1")
+        print("                        mavlogdump.py --dialect acoapf LOG")
+        return 0
+    print(f"dialect XML: {XML_PATH}")
+    print(f"generated for this pymavlink: {install()}")
+    print("its tools need MAVLink 2: export MAVLINK20=1; another pymavlink: "
+          "gcs-planner dialect --mdef DIR")
+    return 0
+
+
 def _mission_args(p: argparse.ArgumentParser, *, seed_help: str = "run seed") -> None:
     """The arguments every flying command shares: the mission, its seed, case and length."""
     p.add_argument("--seed", type=int, default=1, help=seed_help)
@@ -429,6 +448,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="gcs-planner", description="ACOAPF cooperative-search ground station",
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    _add_logging_args(parser, top=True)
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("simulate", help="headless run against the mission's truth, no MAVLink",
@@ -554,15 +575,74 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot")
     p.set_defaults(func=cmd_sitl)
 
+    p = sub.add_parser(
+        "dialect", help="where the acoapf MAVLink dialect is; --mdef DIR writes it for another "
+                        "pymavlink (MDEF=DIR)",
+        epilog="example: gcs-planner dialect --mdef ~/acoapf-mdef && export "
+               "MDEF=~/acoapf-mdef MAVLINK20=1 && mavlogdump.py --dialect acoapf LOG")
+    p.add_argument("--mdef", metavar="DIR",
+                   help="write DIR/v1.0/acoapf.xml and the XMLs it includes")
+    p.set_defaults(func=cmd_dialect)
+
     p = sub.add_parser("missions", help="list the missions shipped with the package (any "
                                         "command takes one by name, e.g. `demo small`)")
     p.set_defaults(func=cmd_missions)
+    for p in sub.choices.values():
+        _add_logging_args(p, top=False)
     return parser
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("acoapf-swarm")
+    except PackageNotFoundError:  # run from a checkout that was never installed
+        return "unknown (not installed)"
+
+
+def _add_logging_args(p: argparse.ArgumentParser, top: bool) -> None:
+    """-v / -q / --log-file, before or after the command (`gcs-planner -v demo`, `demo -v`)."""
+    kw = {} if top else {"default": argparse.SUPPRESS}
+    p.add_argument("-v", "--verbose", action="count", help="more log detail (debug)",
+                   **({"default": 0} if top else kw))
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="warnings and errors only, no status line", **kw)
+    p.add_argument("--log-file", metavar="FILE",
+                   help="also write the log here, with times and levels, at debug detail",
+                   **kw)
+
+
+def setup_logging(verbose: int = 0, quiet: bool = False, log_file: str | None = None) -> None:
+    """The `gcs_planner` logger: stderr at INFO (-q WARNING, -v DEBUG), plus `log_file`."""
+    log = logging.getLogger("gcs_planner")
+    for h in list(log.handlers):
+        log.removeHandler(h)
+        h.close()
+    level = logging.WARNING if quiet else logging.DEBUG if verbose else logging.INFO
+    err = logging.StreamHandler(sys.stderr)
+    err.setLevel(level)
+    err.setFormatter(logging.Formatter("%(message)s"))
+    log.addHandler(err)
+    log.setLevel(min(level, logging.DEBUG if log_file else level))
+    if log_file:
+        Path(log_file).parent.mkdir(parents=True, exist_ok=True)
+        fh = logging.FileHandler(log_file, encoding="utf-8")
+        fh.setLevel(logging.DEBUG)
+        fh.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+        log.addHandler(fh)
+    log.propagate = False
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    try:
+        setup_logging(args.verbose or 0, args.quiet, args.log_file)
+    except OSError as exc:
+        print(f"gcs-planner: error: --log-file {args.log_file}: {exc.strerror or exc}",
+              file=sys.stderr)
+        return 2
     for name in ("seeds", "steps"):
         value = getattr(args, name, None)
         if value is not None and value < 1:

@@ -17,9 +17,9 @@ the planner waits a few seconds for them to take it, then closes the log and exi
 from __future__ import annotations
 
 import dataclasses
+import logging
 import select
 import signal
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -31,6 +31,8 @@ from gcs_planner.transport import MavutilLink
 from swarm_common.mission import Mission, Truth
 
 __all__ = ["LiveResult", "run_live"]
+
+_LOG = logging.getLogger("gcs_planner")
 
 
 @dataclass
@@ -59,7 +61,7 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
         return wall0 + (time.time() - wall0) * speedup
 
     def default_log(line: str) -> None:
-        print(f"[{now() - wall0:8.1f} s] {line}", file=sys.stderr, flush=True)
+        _LOG.info("[%8.1f s] %s", now() - wall0, line)
 
     log = log or default_log
     if speedup > 1:

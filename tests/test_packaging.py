@@ -48,3 +48,64 @@ def test_missions_command_lists_them_and_simulate_runs_from_elsewhere(tmp_path):
     assert p.returncode == 0, p.stderr
     p = _cli("simulate", "nosuch", cwd=tmp_path)
     assert p.returncode == 2 and "nosuch: cannot read" in p.stderr
+
+
+def test_version_and_log_levels(tmp_path):
+    from importlib.metadata import version
+
+    p = _cli("--version", cwd=tmp_path)
+    assert p.returncode == 0 and p.stdout.strip() == f"gcs-planner {version('acoapf-swarm')}"
+    # a bad log file is a usage error naming it
+    p = _cli("--log-file", str(tmp_path), "missions", cwd=tmp_path)
+    assert p.returncode == 2 and f"--log-file {tmp_path}" in p.stderr
+
+
+def test_logging_setup_levels_and_file(tmp_path):
+    import logging
+
+    from gcs_planner.cli import setup_logging
+
+    log = logging.getLogger("gcs_planner")
+    try:
+        setup_logging(quiet=True)
+        assert log.handlers[0].level == logging.WARNING
+        setup_logging(verbose=1, log_file=str(tmp_path / "x" / "run.log"))
+        assert log.handlers[0].level == logging.DEBUG
+        log.debug("hello %s", "file")
+        for h in log.handlers:
+            h.flush()
+        assert "DEBUG gcs_planner: hello file" in (tmp_path / "x" / "run.log").read_text()
+    finally:
+        setup_logging()
+
+
+def test_the_dialect_works_in_another_pymavlink(tmp_path):
+    """`gcs-planner dialect --mdef DIR` + MDEF: a pymavlink without our dialect decodes a log
+    of our search messages (here: a copy of pymavlink with acoapf removed)."""
+    import os
+    import shutil
+
+    import pymavlink
+
+    from gcs_planner.tlog import TlogWriter
+    from swarm_common.dialect import new_codec
+
+    src = Path(pymavlink.__file__).parent
+    shutil.copytree(src, tmp_path / "site" / "pymavlink",
+                    ignore=shutil.ignore_patterns("acoapf*", "__pycache__", "*.pyc"))
+    codec = new_codec(3, 1)
+    log = tmp_path / "x.tlog"
+    w = TlogWriter(log)
+    msg = codec.search_scan_encode(1000, 7, 4, 5, 0, 0, 300.0, 0, 1, 0, [0] * 40, [0] * 40)
+    w.write(1.8e9, msg.pack(codec))
+    w.close()
+    p = _cli("dialect", "--mdef", str(tmp_path / "mdef"), cwd=tmp_path)
+    assert p.returncode == 0 and f"MDEF={tmp_path / 'mdef'}" in p.stdout
+    env = dict(os.environ, MDEF=str(tmp_path / "mdef"), MAVLINK20="1",
+               PYTHONPATH=str(tmp_path / "site"))
+    tool = Path(sys.executable).parent / "mavlogdump.py"
+    p = subprocess.run([sys.executable, str(tool), "--dialect", "acoapf", str(log)], env=env,
+                       capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "SEARCH_SCAN" in p.stdout and "scan_seq : 7" in p.stdout
+    assert (tmp_path / "site" / "pymavlink" / "dialects" / "v20" / "acoapf.py").exists()

@@ -23,7 +23,8 @@ import tempfile
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["DIALECT", "XML_PATH", "install", "mavlink", "new_codec", "reset_parser"]
+__all__ = ["DIALECT", "XML_PATH", "install", "mavlink", "new_codec", "reset_parser",
+           "write_mdef"]
 
 DIALECT = "acoapf"
 XML_PATH = Path(__file__).with_name("acoapf.xml")
@@ -110,6 +111,32 @@ def install() -> Path:
     if not cached.exists():
         _generate(cached.parent)
     return cached
+
+
+def _includes(xml: Path) -> list[str]:
+    import re
+
+    return re.findall(r"<include>\s*([^<\s]+)\s*</include>", xml.read_text(encoding="utf-8"))
+
+
+def write_mdef(folder: str | Path) -> Path:
+    """A message-definitions folder for another pymavlink: `folder/v1.0/acoapf.xml` and every
+    XML it includes (ardupilotmega.xml and the rest, from this pymavlink, so the dialect is
+    the one our logs were written with). With `MDEF=folder` and `MAVLINK20=1`, that
+    pymavlink's tools (`mavlogdump.py --dialect acoapf`) generate the dialect on first use.
+    Returns the `v1.0` folder."""
+    out = Path(folder) / "v1.0"
+    out.mkdir(parents=True, exist_ok=True)
+    src = _pymavlink_dir()
+    todo, seen = [XML_PATH], set()
+    while todo:
+        xml = todo.pop()
+        if xml.name in seen:
+            continue
+        seen.add(xml.name)
+        _atomic_write(out / xml.name, xml.read_bytes())
+        todo.extend(src / name for name in _includes(xml))
+    return out
 
 
 def mavlink() -> ModuleType:
