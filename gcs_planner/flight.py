@@ -50,13 +50,16 @@ def flight_figures(tracks: dict[int, list[tuple[float, float, float, float]]],
             else:
                 close_pairs.discard(pair)
     distance = 0.0
-    moving = 0.0
+    moving_us = 0
     for pts in tracks.values():
         for (t0, x0, y0, _), (t1, x1, y1, _) in zip(pts, pts[1:], strict=False):
             step = math.hypot(x1 - x0, y1 - y0)
             distance += step
-            if t1 > t0 and step > MOVING_MPS * (t1 - t0):
-                moving += t1 - t0
+            # in whole microseconds, as the tlog holds the times: live and replay agree
+            dt_us = round(t1 * 1e6) - round(t0 * 1e6)
+            if dt_us > 0 and step * 1e6 > MOVING_MPS * dt_us:
+                moving_us += dt_us
+    moving = moving_us / 1e6
     out = {
         "flown_min_separation_m": None if best == math.inf else best,
         "flown_separation_violations": events,

@@ -138,7 +138,7 @@ def test_guided_velocity_target_times_out(ls):
 def test_change_speed(ls):
     cmd = ls.gcs.m.MAV_CMD_DO_CHANGE_SPEED
     ls.fly_to_altitude(1)
-    assert acks(ls.send(1, ls.gcs.command(1, cmd, 1, 0)), cmd) == [2]     # DENIED: speed 0
+    assert acks(ls.send(1, ls.gcs.command(1, cmd, 1, 0)), cmd) == [4]     # FAILED: speed 0
     assert acks(ls.send(1, ls.gcs.command(1, cmd, 1, 3.0)), cmd) == [0]
     v = ls.fleet.vehicles[1]
     ls.send(1, ls.gcs.goto_local(1, 200.0, 0.0, -20.0))

@@ -29,7 +29,9 @@ from swarm_common.geo import LatLon, latlon_to_ne
 from swarm_common.grid import VehicleFrame
 from swarm_common.mission import Mission, Uav
 from swarm_common.signing import timestamp_of
+from vehicle_sim.fence import ALT_MAX, CIRCLE, POLYGON
 from vehicle_sim.handlers import COMPID, Command, MavlinkHandlers
+from vehicle_sim.mission_protocol import MissionHandlers
 from vehicle_sim.params import ParamStore, vehicle_params
 from vehicle_sim.sensor import Scan, SearchSensor
 from vehicle_sim.telemetry import Streams, Telemetry
@@ -42,7 +44,7 @@ TICK = 0.05       # seconds of simulated time per internal step
 OWN_LINK = "own"        # the vehicle's own link (default)
 KEPT_SCANS = 16         # scans whose reports are kept to be resent when asked for again
 SHARED_LINK = "shared"  # the link all vehicles share
-INFO, WARNING = 6, 4
+INFO, WARNING, CRITICAL = 6, 4, 2
 _m = mavlink()
 
 
@@ -56,7 +58,7 @@ class Incursion:
     y: float
 
 
-class SimVehicle(MavlinkHandlers):
+class SimVehicle(MissionHandlers, MavlinkHandlers):
     """One vehicle: ArduCopter-like autopilot, kinematics and search sensor."""
 
     def __init__(self, mission: Mission, uav: Uav, world: World, *, seed: int = 1,
@@ -125,6 +127,14 @@ class SimVehicle(MavlinkHandlers):
         # a `lost` event of the mission: silent for good on the first position target after
         # its scan of the step before (it never reaches that step's cell)
         self._lost_at = lost_step(mission.events, self.sysid)
+        self._mission_init()   # missions, fences, rally points (mission_protocol.py)
+        more_handlers, more_commands = self._mission_tables()
+        self._handlers.update(more_handlers)
+        self._commands.update(more_commands)
+        self.fence_breaches = 0
+        self.telemetry.fence_status = lambda: (int(self.params["FENCE_TYPE"]) != 0,
+                                               bool(self.params["FENCE_ENABLE"]),
+                                               self.fence_breaches != 0)
 
     # ------------------------------------------------------------------ public API
     @property
@@ -230,6 +240,8 @@ class SimVehicle(MavlinkHandlers):
             if not self._alive:
                 return
         self._failsafe_check(t)
+        self._fence_check(t)
+        self._mission_tick(t)
         self._flush_texts()
         if v.mode_changed:
             v.mode_changed = False
@@ -306,6 +318,41 @@ class SimVehicle(MavlinkHandlers):
         elif elapsed > timeout and not v.failsafe_gcs:
             v.failsafe_gcs = True
             self._failsafe_on(action, t)
+
+    def _fence_check(self, t: float) -> None:
+        """ArduCopter's `Copter::fence_check`: with FENCE_ENABLE, a new breach of a FENCE_TYPE
+        fence while armed and flying takes FENCE_ACTION (0 report only, 1 RTL or LAND,
+        2 LAND, 3 and 5 SmartRTL (not simulated) or RTL or LAND, 4 BRAKE or LAND); landed,
+        the vehicle disarms. A breach clears once the vehicle is back inside."""
+        v = self.vehicle
+        p = self.params
+        if not p["FENCE_ENABLE"]:
+            self.fence_breaches = 0
+            return
+        b = v.body
+        now = self.fence.breaches(int(p["FENCE_TYPE"]), b.n, b.e, b.alt, v.home,
+                                  p["FENCE_ALT_MAX"], p["FENCE_RADIUS"])
+        new = now & ~self.fence_breaches
+        self.fence_breaches = now
+        if not new or not v.armed:
+            return
+        names = [name for bit, name in ((ALT_MAX, "Max alt"), (CIRCLE, "Circle"),
+                                         (POLYGON, "Polygon")) if new & bit]
+        self._text(CRITICAL, f"{', '.join(names)} fence breached")
+        action = int(p["FENCE_ACTION"])
+        if action == 0:
+            return
+        if v.landed:
+            v.disarm(t, by_gcs=False)
+            return
+        if action == 2:
+            v.set_mode(Mode.LAND, t)
+        elif action == 4:
+            if not v.set_mode(Mode.BRAKE, t):
+                v.set_mode(Mode.LAND, t)
+        elif not v.set_mode(Mode.RTL, t):
+            v.set_mode(Mode.LAND, t)
+        self._flush_texts()
 
     def _failsafe_on(self, action: int, t: float) -> None:
         v = self.vehicle

@@ -218,13 +218,13 @@ class MavlinkHandlers:
         return ACCEPTED if ok else FAILED
 
     def _cmd_change_speed(self, c: Command) -> int:
+        # ArduCopter's handle_MAV_CMD_DO_CHANGE_SPEED: param1 > 2.9 descent, > 1.9 climb,
+        # anything else horizontal; a speed that is not positive (-1: no change) FAILED
         v = self.vehicle
         if not (math.isfinite(c.p2) and c.p2 > 0):
-            return DENIED
-        kind = {0: "xy", 1: "xy", 2: "up", 3: "down"}.get(_as_int(c.p1) if
-                                                         math.isfinite(c.p1) else -1)
-        if kind is None:
-            return DENIED
+            return FAILED
+        p1 = c.p1 if math.isfinite(c.p1) else 0.0
+        kind = "down" if p1 > 2.9 else "up" if p1 > 1.9 else "xy"
         if v.mode not in (Mode.GUIDED, Mode.RTL):
             return FAILED
         v.change_speed(kind, float(c.p2))

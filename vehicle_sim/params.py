@@ -144,6 +144,17 @@ def vehicle_params(mission: Mission, uav: Uav) -> ParamStore:
            "s after which an armed, landed vehicle disarms itself; 0 = never"),
         _p("GUID_TIMEOUT", REAL32, 3.0, 0.1, 5,
            "s a GUIDED velocity target is flown without an update before the vehicle stops"),
+        _p("FENCE_ENABLE", INT8, 0, 0, 1, "geofence: 1 checks the fences of FENCE_TYPE"),
+        _p("FENCE_TYPE", INT8, 7, 0, 15,
+           "fences checked (bits): 1 max altitude, 2 circle around home, 4 polygon fences "
+           "(the uploaded inclusion and exclusion polygons and circles)"),
+        _p("FENCE_ACTION", INT8, 1, 0, 5,
+           "on a breach: 0 report only, 1 RTL or LAND, 2 LAND, 3 SmartRTL or RTL or LAND, "
+           "4 BRAKE or LAND, 5 SmartRTL or LAND (SmartRTL is not simulated)"),
+        _p("FENCE_ALT_MAX", REAL32, 100.0, 10, 1000, "m above home, the altitude fence"),
+        _p("FENCE_RADIUS", REAL32, 300.0, 30, 10000, "m from home, the circle fence"),
+        _p("FENCE_MARGIN", REAL32, 2.0, 1, 10,
+           "m; ArduCopter's avoidance keeps this far inside (no avoidance here)"),
         _p("SRCH_RADIUS", REAL32, mission.sensor.radius, 0, 1e9,
            "m, sensor radius R (mission sensor.radius)", read_only=True),
         _p("SRCH_TRIG_RAD", REAL32, mission.trigger_radius, 0, 1e9,

@@ -130,6 +130,8 @@ class Telemetry:
         self.ground_alt = ground_alt
         self.sysid = sysid
         self.epoch = 0.0  # sim time of boot: GPS and SYSTEM_TIME clocks are sim time
+        # (present, enabled, breached) of the geofence; the vehicle sets its own
+        self.fence_status: Callable[[], tuple[bool, bool, bool]] = lambda: (False, False, False)
         self.builders: dict[int, Callable[[float], Any]] = {
             HEARTBEAT: self.heartbeat,
             SYS_STATUS: self.sys_status,
@@ -186,9 +188,17 @@ class Telemetry:
                    | m.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
                    | m.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS | m.MAV_SYS_STATUS_AHRS
                    | m.MAV_SYS_STATUS_SENSOR_BATTERY | m.MAV_SYS_STATUS_PREARM_CHECK)
-        # as ArduPilot: the geofence bit is healthy whenever no fence is breached (there is
-        # none), so a GCS does not report a breach
+        # as ArduPilot (AC_Fence::sys_status_*): the geofence is present when FENCE_TYPE
+        # names a fence, enabled with FENCE_ENABLE, and healthy whenever none is breached
+        fence_present, fence_enabled, breached = self.fence_status()
         health = present | m.MAV_SYS_STATUS_GEOFENCE
+        enabled = present
+        if fence_present:
+            present |= m.MAV_SYS_STATUS_GEOFENCE
+            if fence_enabled:
+                enabled = present
+        if breached:
+            health &= ~m.MAV_SYS_STATUS_GEOFENCE
         if not v.position_ok(t):
             health &= ~(m.MAV_SYS_STATUS_SENSOR_GPS | m.MAV_SYS_STATUS_PREARM_CHECK)
         if not v.attitude_ok(t):
@@ -196,7 +206,7 @@ class Telemetry:
         if v.failsafe_gcs or not v.prearm_ok(t):
             health &= ~m.MAV_SYS_STATUS_PREARM_CHECK
         current = 1500 if v.flying else 50  # cA
-        return self.codec.sys_status_encode(present, present, health, 150, 12600, current, 100,
+        return self.codec.sys_status_encode(present, enabled, health, 150, 12600, current, 100,
                                             0, 0, 0, 0, 0, 0)
 
     def _unix_us(self, t: float) -> int:
@@ -335,7 +345,9 @@ class Telemetry:
     def autopilot_version(self, t: float) -> Any:
         m = ids()
         caps = (m.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | m.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
-                | m.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                | m.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | m.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+                | m.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+                | m.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
                 | m.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
                 | m.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT)
         version = (0 << 24) | (1 << 16) | (0 << 8) | 0  # 0.1.0, FIRMWARE_VERSION_TYPE_DEV
