@@ -23,6 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from gcs_planner.headless import make_agents
+from gcs_planner.protocol.fence import FenceUpload, plan_fence
 from gcs_planner.protocol.vehicle import FINAL, State, VehicleLink
 from gcs_planner.record import MissionRecord
 from gcs_planner.reports import threat_from_report
@@ -46,6 +47,8 @@ _ANY_COMPONENT = {"STATUSTEXT", "SEARCH_SCAN", "SEARCH_THREAT"}
 # what another station sends to command a vehicle (seen on a shared link)
 _COMMANDING = {"COMMAND_LONG", "COMMAND_INT", "SET_MODE", "SET_POSITION_TARGET_LOCAL_NED",
                "SET_POSITION_TARGET_GLOBAL_INT", "MISSION_ITEM_INT", "MISSION_COUNT"}
+# the vehicle's side of a fence upload (gcs_planner/protocol/fence.py)
+_FENCE_REPLIES = {"MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"}
 
 
 @dataclass
@@ -142,6 +145,15 @@ class Runtime:
             self.search.add(Slot(sysid=u.sysid, agent=agents[u.sysid], link=v, cell=u.cell,
                                  target=u.cell, home=u.cell, launch_xy=launch))
             self._parts[u.sysid] = {}
+        # the plan as each vehicle's geofence (protocol/fence.py), and what was learned
+        self.threats_seen: dict[int, tuple[int, int, float]] = {}
+        self.fences: dict[int, FenceUpload] = {}
+        if mission.planner.upload_fence:
+            p = mission.planner
+            for sysid, v in self.vehicles.items():
+                self.fences[sysid] = FenceUpload(
+                    sysid=sysid, compid=v.compid, timeout=p.command_timeout_s,
+                    retries=p.command_retries, log=log, on_done=self._fence_done)
 
     # ------------------------------------------------------------------ links
     def add_link(self, ident: int, name: str, datagram: bool = True) -> None:
@@ -326,6 +338,9 @@ class Runtime:
             if not link.announced:
                 link.announced = True
                 self._send(link_id, self._mission_message(), source)
+            fence = self.fences.get(src)
+            if fence is not None and fence.stored is None and not fence.busy:
+                fence.want(plan_fence(self.grid, self.threats_seen), self.now)
         elif mtype == "GLOBAL_POSITION_INT" and (msg.lat or msg.lon):  # 0, 0: no fix yet
             t = round(self.now * 1e6) / 1e6  # the tlog's microseconds
             self.tracks.setdefault(src, []).append(
@@ -336,6 +351,11 @@ class Runtime:
         elif mtype == "SEARCH_THREAT":
             self._on_threat(src, msg)
             return
+        elif mtype in _FENCE_REPLIES:
+            fence = self.fences.get(src)
+            if fence is not None and msg.target_system in (0, GCS_SYSID):
+                fence.handle(msg, self.now)
+            return
         v.handle(msg, self.now)
 
     # ------------------------------------------------------------------ scans
@@ -344,6 +364,15 @@ class Runtime:
             raise ValueError(f"threat radius {msg.radius}")
         t = threat_from_report(self.grid, msg.threat_id, msg.lat, msg.lon, msg.radius)
         self._pending(sysid, msg.scan_seq).threats[msg.threat_id] = t
+        if msg.threat_id not in self.threats_seen:
+            self.threats_seen[msg.threat_id] = (int(msg.lat), int(msg.lon), float(msg.radius))
+            self.log(f"UAV {sysid}: threat {msg.threat_id} at ({t.x:.0f}, {t.y:.0f}) m, "
+                     f"radius {t.radius:.0f} m")
+            self._say(f"threat at {t.x:.0f},{t.y:.0f} m r {t.radius:.0f} m (UAV {sysid})")
+            items = plan_fence(self.grid, self.threats_seen)
+            for fence in self.fences.values():
+                if fence.stored is not None or fence.busy:
+                    fence.want(items, self.now)
 
     def _pending(self, sysid: int, seq: int) -> _Parts:
         parts = self._parts[sysid]
@@ -413,12 +442,26 @@ class Runtime:
             sysid, batch % 65536, step, seq % 65536, frm[0], frm[1], to[0], to[1], int(rule),
             float(coverage)))
 
+    def _say(self, text: str, severity: int = ML.MAV_SEVERITY_INFO) -> None:
+        """Tell the operator: STATUSTEXT on every link a vehicle was heard on, which is where
+        ground stations (and anything relaying those links) show it."""
+        msg = ML.MAVLink_statustext_message(severity, ("ACOAPF: " + text).encode()[:50], 0, 0)
+        for link_id, dest in sorted(set(self.vehicle_where.values()), key=repr):
+            self._send(link_id, msg, dest)
+
+    def _fence_done(self, sysid: int, items) -> None:
+        circles = len(items) - 4
+        self.log(f"UAV {sysid}: fence stored (search area, {circles} threat circle(s))")
+        self._say(f"fence to UAV {sysid}: area + {circles} threats")
+
     def _confirmed(self, sysid: int, step: int, cell: Cell, p: float) -> None:
         self.log(f"UAV {sysid}: target confirmed at cell {cell} (step {step}, p = {p:.5f})")
+        self._say(f"target at cell {cell[0]},{cell[1]} (UAV {sysid})", ML.MAV_SEVERITY_NOTICE)
         self.vehicles[sysid].send(ML.MAVLink_search_target_message(sysid, step, cell[0], cell[1],
                                                                    p))
 
     def _end(self, sysid: int) -> None:
+        self._say(f"UAV {sysid} search over, {self.mission.planner.end_action}")
         self.vehicles[sysid].end_search()
 
     def _mission_message(self):
@@ -452,6 +495,13 @@ class Runtime:
                 self.log(f"UAV {v.sysid}: taken over ({v.taken_over}); "
                          + (f"other ground stations heard: {others}" if others else
                             "no other ground station heard: its pilot or a failsafe"))
+        for sysid, fence in self.fences.items():
+            fence.tick(now)
+            if fence.outbox:
+                msgs, fence.outbox = fence.outbox, []
+                if not self.vehicles[sysid].taken_over:  # never commanded again
+                    for msg in msgs:
+                        self._send_to(sysid, msg)
         if self.interrupted is None:
             self.search.tick(now)
         for sysid, v in self.vehicles.items():
@@ -464,6 +514,7 @@ class Runtime:
         """Ctrl-C: every vehicle still up goes to `action` (RTL or LOITER); the search stops."""
         self.interrupted = action
         self.log(f"interrupted: sending every flying vehicle to {action}")
+        self._say(f"interrupted: every vehicle to {action}", ML.MAV_SEVERITY_WARNING)
         for v in self.vehicles.values():
             if v.state not in FINAL:
                 v.end_search(action)

@@ -333,6 +333,10 @@ class Planner:
     end_action: str = _f("RTL", "what every vehicle does when the search ends",
                          _one_of("RTL", "LAND"))
     interrupt_action: str = _f("RTL", "safe mode on Ctrl-C", _one_of("RTL", "LOITER"))
+    upload_fence: bool = _f(True, "upload the search area (inclusion polygon) and every threat "
+                            "learned (exclusion circles) as each vehicle's geofence, so "
+                            "ground stations draw the plan and ArduCopter's fence and path "
+                            "planner can use it (enabling the fence stays the operator's)")
     scan_retries: int = _f(3, "scan triggers (MAV_CMD_DO_DIGICAM_CONTROL) sent for a scan that "
                            "does not come before the UAV decides without it (a payload that "
                            "accepts and brings nothing must not stall the search)", _ge(0))

@@ -28,7 +28,7 @@ def upload(ls, sysid, items, mtype):
     c = ls.gcs.codec
     out = ls.send(sysid, ls.gcs.pack(c.mission_count_encode(sysid, 1, len(items), mtype)))
     for _ in range(len(items) + 1):
-        reqs = [m for m in out if m.get_type() == "MISSION_REQUEST_INT"]
+        reqs = [m for m in out if m.get_type() in ("MISSION_REQUEST", "MISSION_REQUEST_INT")]
         ack = [m for m in out if m.get_type() == "MISSION_ACK"]
         if ack:
             assert ack[0].mission_type == mtype
@@ -123,7 +123,7 @@ def test_bad_uploads_are_refused_and_keep_what_was_stored(ready):
     start = len(ls.inbox[1])
     ls.advance(9.0)
     later = ls.inbox[1][start:]
-    assert sum(m.get_type() == "MISSION_REQUEST_INT" for m in later) >= 5
+    assert sum(m.get_type() == "MISSION_REQUEST" for m in later) >= 5
     assert [(m.type, m.mission_type) for m in later if m.get_type() == "MISSION_ACK"] == [
         (15, RALLY)]                                            # OPERATION_CANCELLED
 

@@ -4,7 +4,8 @@ Mixed into `SimVehicle` beside `handlers.MavlinkHandlers`, after ArduPilot's
 `MissionItemProtocol` (`GCS_MAVLink/MissionItemProtocol*.cpp`) and
 `GCS_MAVLINK_Copter::handle_command_int_do_reposition` / `handle_guided_request`:
 
-- upload: MISSION_COUNT -> MISSION_REQUEST_INT for each item in turn -> MISSION_ITEM_INT
+- upload: MISSION_COUNT -> MISSION_REQUEST (as ArduPilot asks) for each item in turn ->
+  MISSION_ITEM_INT
   (or MISSION_ITEM) -> MISSION_ACK. A request is re-sent after a second without the item
   asked for, the upload is cancelled after 8 s of silence (MAV_MISSION_OPERATION_CANCELLED),
   an item out of turn is answered MAV_MISSION_INVALID_SEQUENCE, and an item ArduPilot would
@@ -151,8 +152,10 @@ class MissionHandlers:
 
     def _request(self, up: _Upload, mission_type: int) -> None:
         up.last_request = self._t
-        self._send(self.codec.mission_request_int_encode(up.src[0], up.src[1], len(up.items),
-                                                         mission_type))
+        # ArduPilot asks with the deprecated MISSION_REQUEST (SITL 4.8 does), and takes
+        # MISSION_ITEM_INT or MISSION_ITEM in answer
+        self._send(self.codec.mission_request_encode(up.src[0], up.src[1], len(up.items),
+                                                     mission_type))
 
     def _count(self, mission_type: int) -> int:
         n = len(self.stored[mission_type])
