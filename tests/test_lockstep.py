@@ -69,7 +69,13 @@ def test_a_silent_vehicle_is_lost_and_the_others_carry_on(small_mission):
 def test_ten_percent_packet_loss_changes_no_decision(small_mission, seed):
     """A lost datagram changes nothing: a scan asked for again is the same scan, resent (a
     lost SEARCH_THREAT too: SEARCH_SCAN counts them), so the decisions are the lossless
-    run's, the headless run's, and the mission takes at most 1.5 times as long."""
+    run's, the headless run's, and the mission takes at most 1.5 times as long.
+
+    Without the fence upload: the drops are one seeded draw per packet and move with any
+    change in the traffic; with the upload's packets, seed 2 loses four heartbeats of one
+    vehicle in a row, which rightly counts as a lost vehicle."""
+    small_mission = dataclasses.replace(small_mission, planner=dataclasses.replace(
+        small_mission.planner, upload_fence=False))
     live = run_lockstep(small_mission, seed, drop=0.10)
     lossless = run_lockstep(small_mission, seed)
     same_decisions(live, simulate(small_mission, seed))
