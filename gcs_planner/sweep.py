@@ -128,12 +128,9 @@ def split_strips(strips: dict[int, tuple[int, int]], order: Sequence[int], gone:
     else:
         mid = lo + int(np.searchsorted(np.cumsum(counts), total / 2.0))
         mid = min(max(mid, lo), hi)
-    out[left] = (out[left][0], mid) if mid > lo else out[left]
-    out[right] = (mid, out[right][1]) if mid < hi else out[right]
-    if mid <= lo:
-        out[right] = (lo, out[right][1])
-    if mid >= hi:
-        out[left] = (out[left][0], hi)
+    # strips are adjacent: the left one ends at lo, the right one starts at hi
+    out[left] = (out[left][0], mid)
+    out[right] = (mid, out[right][1])
     return out
 
 
