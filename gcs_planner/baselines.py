@@ -55,6 +55,16 @@ def lawnmower_route(config: AgentConfig, strip: int, strips: int) -> list[Cell]:
     return route
 
 
+def in_threat_margin(agent: Agent, cell: Cell) -> bool:
+    """The cell's centre lies within d_0 of a threat the agent knows (its lane skips it)."""
+    p = (cell[0] + 0.5, cell[1] + 0.5)
+    for t in agent.threats.values():
+        c = (agent.config.cells(t.x), agent.config.cells(t.y))
+        if math.dist(p, c) < agent.config.cells(t.radius) + agent._d0 - THREAT_SLACK:
+            return True
+    return False
+
+
 class Lawnmower(Agent):
     def __init__(self, config: AgentConfig, sysid: int, cell: Cell, heading_deg: float,
                  rng: np.random.Generator, *, strip: int, strips: int):
@@ -63,12 +73,7 @@ class Lawnmower(Agent):
         self.leg = 0
 
     def _blocked_point(self, cell: Cell) -> bool:
-        p = (cell[0] + 0.5, cell[1] + 0.5)
-        for t in self.threats.values():
-            c = (self.config.cells(t.x), self.config.cells(t.y))
-            if math.dist(p, c) < self.config.cells(t.radius) + self._d0 - THREAT_SLACK:
-                return True
-        return False
+        return in_threat_margin(self, cell)
 
     def _choose(self, step: int, dirs: list[int], moves: np.ndarray) -> tuple[Rule, int]:
         while self.leg < len(self.route) and (
@@ -119,12 +124,7 @@ class LaneLawnmower(Agent):
         self._detour_key: tuple | None = None
 
     def _blocked_point(self, cell: Cell) -> bool:
-        p = (cell[0] + 0.5, cell[1] + 0.5)
-        for t in self.threats.values():
-            c = (self.config.cells(t.x), self.config.cells(t.y))
-            if math.dist(p, c) < self.config.cells(t.radius) + self._d0 - THREAT_SLACK:
-                return True
-        return False
+        return in_threat_margin(self, cell)
 
     def _clear(self, a: Cell, b: Cell) -> bool:
         p, q = (a[0] + 0.5, a[1] + 0.5), (b[0] + 0.5, b[1] + 0.5)
