@@ -11,8 +11,11 @@ on one link (like a mesh radio), `garbage` injects junk bytes on the links, `int
 (link index, packet) -> False drops chosen packets from the ground station, `stranger`
 (now, fleet) is called every tick to act as someone else on the vehicles' links (another
 ground station, a forger); `signing_key` / `vehicle_key` / `setup_signing` turn on MAVLink
-signing in the planner / in the vehicles (provisioned before) / by SETUP_SIGNING. `view`
-is fed as `gcs_planner.live.run_live` feeds it: the runtime once per tick, then the
+signing in the planner / in the vehicles (provisioned before) / by SETUP_SIGNING.
+`payload_drop` (a fraction, 0 for none) flies the vehicles as ArduCopters with no sensor of
+their own and a search payload each (`vehicle_sim.payload`, component 100) between vehicle
+and link, as `gcs-planner sitl` does, losing that fraction of its scan report datagrams.
+`view` is fed as `gcs_planner.live.run_live` feeds it: the runtime once per tick, then the
 summary.
 """
 
@@ -40,6 +43,7 @@ class LockstepResult:
     summary: dict
     sim_seconds: float
     log: list[str] = field(default_factory=list)
+    payloads: dict = field(default_factory=dict)  # sysid -> its Payload, with payload_drop
 
     @property
     def record(self):
@@ -56,7 +60,8 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
                  view: Callable[[Runtime, dict | None], None] | None = None,
                  signing_key: bytes | None = None, vehicle_key: bytes | None = None,
                  setup_signing: bool = False, fleet=None, start: float | None = None,
-                 prepare: Callable[[Runtime], None] | None = None) -> LockstepResult:
+                 prepare: Callable[[Runtime], None] | None = None,
+                 payload_drop: float | None = None) -> LockstepResult:
     """Fly `mission` (with its truth, for the simulator) against the planner in lockstep.
 
     `fleet` and `start` go on with vehicles already flying (a restarted planner); `prepare`
@@ -74,7 +79,16 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
 
     now = EPOCH if start is None else start
     if fleet is None:
-        fleet = Fleet(mission, seed=seed, start_time=now, signing_key=vehicle_key)
+        fleet = Fleet(mission, seed=seed, start_time=now, signing_key=vehicle_key,
+                      builtin_sensor=payload_drop is None)
+    payloads = {}
+    if payload_drop is not None:
+        from vehicle_sim.payload import Payload
+
+        if shared:
+            raise MissionError("payloads sit on each vehicle's own link, not a shared one")
+        payloads = {s: Payload(mission, s, seed=seed, drop=payload_drop,
+                               signing_key=vehicle_key, now=now) for s in fleet.vehicles}
     runtime = Runtime(mission.without_truth(), seed, log=log, on_traffic=on_traffic,
                       signing_key=signing_key, setup_signing=setup_signing)
     runtime.now = now
@@ -107,8 +121,15 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
                 fleet.vehicles[s].kill()
                 del kill[s]
         for s, v in fleet.vehicles.items():
+            p = payloads.get(s)
+            if p is None:
+                for data in v.outgoing():
+                    vehicle_ends[s].send(data)
+                continue
+            p.touch(now)
             for data in v.outgoing():
-                vehicle_ends[s].send(data)
+                p.from_autopilot(data)
+            _through(p, vehicle_ends[s], v, now)
         for k, g in gcs_ends.items():
             if garbage and junk.random() < garbage:
                 runtime.receive(k, junk.bytes(int(junk.integers(1, 300))), now)
@@ -124,6 +145,10 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
                 if s == sysids[0]:
                     for data in end.recv():
                         fleet.receive_shared(data, now)
+            elif s in payloads:
+                for data in end.recv():
+                    payloads[s].from_gcs(data)
+                _through(payloads[s], end, fleet.vehicles[s], now)
             else:
                 for data in end.recv():
                     fleet.vehicles[s].receive(data, now)
@@ -138,7 +163,16 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
     if view is not None:
         view(runtime, summary)
     return LockstepResult(runtime=runtime, fleet=fleet, summary=summary,
-                          sim_seconds=now - EPOCH, log=lines)
+                          sim_seconds=now - EPOCH, log=lines, payloads=payloads)
+
+
+def _through(payload, end: LoopbackEnd, vehicle, now: float) -> None:
+    """What a payload has for either side: to the link, and straight to its vehicle."""
+    to_gcs, to_autopilot = payload.outgoing()
+    for data in to_gcs:
+        end.send(data)
+    for data in to_autopilot:
+        vehicle.receive(data, now)
 
 
 def _default_limit(mission: Mission) -> float:

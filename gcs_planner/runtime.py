@@ -428,13 +428,20 @@ class Runtime:
                 dest)
 
     def _request_scan(self, sysid: int) -> bool:
-        """Ask for the latest scan again (REQUEST_MESSAGE SEARCH_SCAN, param2 -1), where the
-        scans come from the autopilot (vehicle-sim); False elsewhere (a payload: shoot)."""
+        """Ask the component that reports this vehicle's scans (the autopilot in vehicle-sim,
+        a payload's camera component) for its latest scan again: REQUEST_MESSAGE
+        SEARCH_SCAN, param2 -1. False while no link to it is known."""
         v = self.vehicles[sysid]
         comp, link_id = self.scan_source.get(sysid, (v.compid, self.vehicle_link.get(sysid)))
-        if link_id is None or comp != v.compid:
+        if link_id is None:
             return False
-        v.command_once(ML.MAV_CMD_REQUEST_MESSAGE, ML.MAVLINK_MSG_ID_SEARCH_SCAN, -1)
+        if comp == v.compid:
+            v.command_once(ML.MAV_CMD_REQUEST_MESSAGE, ML.MAVLINK_MSG_ID_SEARCH_SCAN, -1)
+            return True
+        where = self.vehicle_where.get(sysid)
+        self._send(link_id, ML.MAVLink_command_long_message(
+            sysid, comp, ML.MAV_CMD_REQUEST_MESSAGE, 0, ML.MAVLINK_MSG_ID_SEARCH_SCAN, -1, 0, 0,
+            0, 0, 0), self.scan_dest.get(sysid, where[1] if where else None))
         return True
 
     def _journal(self, sysid, batch, step, seq, frm, to, rule, coverage) -> None:

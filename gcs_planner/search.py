@@ -21,11 +21,12 @@ metre, no motion towards it) is sent again.
 
 A lost datagram changes nothing: a scan asked for again is the same scan, resent, never a
 new sensor draw. A scan taken on passing the cell centre that did not arrive is asked for
-with REQUEST_MESSAGE(SEARCH_SCAN, latest); a shot the planner triggered (a UAV holding its
-cell) carries a command identity (DIGICAM_CONTROL param6, 1..255), and asking again with
-the same identity gets that shot's scan again (MAVLink: a command sent several times with
-one identity is carried out once). Only if the latest scan is not of this cell is a new
-shot triggered.
+with REQUEST_MESSAGE(SEARCH_SCAN, latest) of the component that reports the scans (the
+autopilot in vehicle-sim, a payload's camera component on ArduCopter); a shot the planner
+triggered (a UAV holding its cell) carries a command identity (DIGICAM_CONTROL param6,
+1..255), and asking again with the same identity gets that shot's scan again (MAVLink: a
+command sent several times with one identity is carried out once). Only if the latest scan
+is not of this cell is a new shot triggered.
 """
 
 from __future__ import annotations

@@ -85,6 +85,28 @@ def test_ten_percent_packet_loss_changes_no_decision(small_mission, seed):
     assert any("asking for one" in line for line in live.log)
 
 
+def test_a_payload_losing_a_tenth_of_its_scan_datagrams_changes_no_decision(small_mission):
+    """The vehicles as ArduCopters (no sensor of their own) with a search payload each, as
+    `gcs-planner sitl` flies them. The payloads lose 10 % of their SEARCH_SCAN / SEARCH_THREAT
+    datagrams (resends too): the planner asks the payload again, the payload resends the
+    same scan, so no scan is drawn twice and the decisions are the lossless run's (and the
+    headless run's). How much longer it takes, and at higher loss:
+    benchmarks/bench_payload_loss.py (benchmarks/RESULTS.md)."""
+    lossless = run_lockstep(small_mission, 1, payload_drop=0.0)
+    live = run_lockstep(small_mission, 1, payload_drop=0.1)
+    assert not any(v.scans for v in live.fleet.vehicles.values())  # the payloads scanned
+    same_decisions(lossless, simulate(small_mission, 1))
+    assert live.record.paths() == lossless.record.paths()
+    for sysid, v in lossless.record.vehicles.items():
+        assert live.record.vehicles[sysid].rules == v.rules
+    # every scan drawn once, none anew
+    assert {s: p.scans_taken for s, p in live.payloads.items()} == \
+        {s: p.scans_taken for s, p in lossless.payloads.items()}
+    assert all(p.reports_dropped > 0 and p.resends > 0 for p in live.payloads.values())
+    assert all(v.state is State.DONE for v in live.runtime.vehicles.values())
+    assert not any("deciding without it" in line for line in live.log)
+
+
 def test_garbage_on_the_links_changes_nothing(small_mission):
     live = run_lockstep(small_mission, 3, garbage=0.05)
     same_decisions(live, simulate(small_mission, 3))

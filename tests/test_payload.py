@@ -105,8 +105,130 @@ def test_dropped_scans_are_taken_but_never_sent(small_mission):
     grid = GridFrame(small_mission.grid, small_mission.origin)
     p.from_autopilot(ap(heartbeat()))
     p.from_autopilot(ap(position(grid, small_mission.uavs[0].cell, 30.0)))
-    assert p.scans_taken == 1 and p.scans_dropped == 1
+    assert p.scans_taken == 1 and p.reports_dropped >= 1
     assert not [m for m in parse(p.outgoing()[0]) if m.get_type().startswith("SEARCH")]
+
+
+def _scan_reports(packets):
+    """(scan_seq, cell, detections) of each SEARCH_SCAN, and the SEARCH_THREAT ids."""
+    msgs = parse(packets)
+    scans = [(m.scan_seq, (m.cell_x, m.cell_y),
+              sorted(zip(m.det_dx[: m.det_count], m.det_dy[: m.det_count], strict=True)))
+             for m in msgs if m.get_type() == "SEARCH_SCAN"]
+    threats = [(m.scan_seq, m.threat_id) for m in msgs if m.get_type() == "SEARCH_THREAT"]
+    return scans, threats
+
+
+def _acks(packets):
+    return [(m.command, m.result) for m in parse(packets) if m.get_type() == "COMMAND_ACK"]
+
+
+def test_a_scan_asked_for_again_is_the_same_scan_resent(small_mission, pl):
+    """REQUEST_MESSAGE(SEARCH_SCAN, -1 or a scan_seq) addressed to the payload resends that
+    scan's reports (same scan_seq, same detections) without a new draw, as vehicle-sim's
+    autopilot does; a scan it does not have is FAILED."""
+    grid = pl.grid_
+    home = small_mission.uavs[0].cell
+    pl.from_autopilot(ap(heartbeat()))
+    pl.from_autopilot(ap(position(grid, home, small_mission.flight.altitude)))
+    first = _scan_reports(pl.outgoing()[0])
+    assert first[0] and pl.scans_taken == 1
+
+    def request(seq):
+        pl.from_gcs(gcs(ML.MAVLink_command_long_message(
+            1, CAMERA_COMPID, ML.MAV_CMD_REQUEST_MESSAGE, 0, ML.MAVLINK_MSG_ID_SEARCH_SCAN, seq,
+            0, 0, 0, 0, 0)))
+        to_gcs, to_ap = pl.outgoing()
+        assert to_ap == []  # addressed to the payload: not forwarded
+        return _acks(to_gcs), _scan_reports(to_gcs)
+
+    for seq in (-1, 0):
+        acks, again = request(seq)
+        assert acks == [(ML.MAV_CMD_REQUEST_MESSAGE, ML.MAV_RESULT_ACCEPTED)]
+        assert again == first
+    assert request(7) == ([(ML.MAV_CMD_REQUEST_MESSAGE, ML.MAV_RESULT_FAILED)], ([], []))
+    assert pl.scans_taken == 1 and pl.resends == 2
+
+
+def test_a_shot_asked_for_again_with_its_identity_is_resent_not_taken_again(small_mission, pl):
+    grid = pl.grid_
+    home = small_mission.uavs[0].cell
+    pl.from_autopilot(ap(heartbeat()))
+    pl.from_autopilot(ap(position(grid, home, small_mission.flight.altitude)))
+    pl.outgoing()
+
+    def shoot(identity):
+        pl.from_gcs(gcs(ML.MAVLink_command_long_message(
+            1, CAMERA_COMPID, ML.MAV_CMD_DO_DIGICAM_CONTROL, 0, 0, 0, 0, 0, 1, identity, 0)))
+        return _scan_reports(pl.outgoing()[0])
+
+    shot = shoot(5)
+    assert shot[0][0][0] == 1 and pl.scans_taken == 2  # scan_seq 1: a new shot
+    assert shoot(5) == shot and pl.scans_taken == 2  # the same identity: the same scan
+    assert shoot(6)[0][0][0] == 2 and pl.scans_taken == 3  # a new identity: a new shot
+    assert shoot(0)[0][0][0] == 3  # no identity: a shot every time
+
+
+def test_each_report_datagram_is_lost_on_its_own_and_resends_too(small_mission):
+    p = Payload(small_mission, 1, seed=3, drop=0.5)
+    grid = GridFrame(small_mission.grid, small_mission.origin)
+    p.from_autopilot(ap(heartbeat()))
+    p.from_autopilot(ap(position(grid, small_mission.uavs[0].cell, 30.0)))
+    request = gcs(ML.MAVLink_command_long_message(
+        1, CAMERA_COMPID, ML.MAV_CMD_REQUEST_MESSAGE, 0, ML.MAVLINK_MSG_ID_SEARCH_SCAN, -1, 0,
+        0, 0, 0, 0))
+    got = 0
+    for _ in range(20):
+        p.from_gcs(request)
+        got += len(_scan_reports(p.outgoing()[0])[0])
+    assert 0 < p.reports_dropped < 21 * len(p.kept_scans[0])
+    assert 0 < got < 20 and p.scans_taken == 1
+
+
+KEY = bytes(range(32))
+
+
+def _signed(sysid, compid, key=KEY, now=1.8e9):
+    from swarm_common import signing
+
+    codec = new_codec(sysid, compid)
+    signing.enable(codec, key, link_id=4, now=now)
+    return codec
+
+
+def test_with_a_key_it_signs_and_forwards_only_what_is_signed_with_it(small_mission):
+    """On SITL's SERIAL0 (ArduPilot's USB channel, never checked) the payload is the gate:
+    from the ground station's side only packets signed with the key get through to the
+    autopilot or to itself; RADIO_STATUS passes unsigned, as ArduPilot lets it."""
+    p = Payload(small_mission, 1, seed=3, signing_key=KEY, now=1.8e9)
+    p.from_autopilot(ap(heartbeat()))
+    own = p.outgoing()[0][-1]
+    assert own[0] == 0xFD and own[2] & 1  # its heartbeat is signed
+    land = ML.MAVLink_command_long_message(1, 1, ML.MAV_CMD_NAV_LAND, 0, 0, 0, 0, 0, 0, 0, 0)
+    p.from_gcs(land.pack(new_codec(250, 190)))                        # unsigned
+    p.from_gcs(land.pack(_signed(250, 190, bytes(32 * [7]))))         # wrong key
+    assert p.outgoing() == ([], []) and p.refused_unsigned == 2
+    good = land.pack(_signed(255, 190))
+    p.from_gcs(good)
+    assert p.outgoing() == ([], [good])
+    p.from_gcs(good)                                                  # replayed
+    assert p.outgoing() == ([], []) and p.refused_unsigned == 3
+    radio = ML.MAVLink_radio_status_message(200, 190, 100, 0, 0, 0, 0).pack(new_codec(51, 68))
+    p.from_gcs(radio)
+    assert p.outgoing() == ([], [radio])
+
+
+def test_setup_signing_for_its_system_gives_it_the_key_and_goes_on_to_the_autopilot(
+        small_mission, pl):
+    setup = ML.MAVLink_setup_signing_message(1, 0, list(KEY), 180_000_000_000_000)
+    data = setup.pack(_signed(255, 190))  # the planner signs it with the key it gives
+    pl.from_gcs(data)
+    assert pl.outgoing() == ([], [data]) and pl.signing_key == KEY
+    pl.from_gcs(ML.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3).pack(new_codec(255, 190)))
+    assert pl.outgoing() == ([], []) and pl.refused_unsigned == 1
+    other = ML.MAVLink_setup_signing_message(2, 0, list(bytes(32 * [9])), 1)
+    pl.from_gcs(other.pack(_signed(255, 190)))  # for another system: forwarded, not taken
+    assert pl.signing_key == KEY
 
 
 def test_bad_configuration_is_refused(small_mission):

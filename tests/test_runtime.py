@@ -110,6 +110,8 @@ def test_scan_triggers_go_to_the_component_and_link_that_reports_scans(rt):
     rt.receive(1, packet(heartbeat(ML.MAV_TYPE_CAMERA), compid=100), 1.0)
     rt._trigger_scan(1)
     assert (1, 100, ML.MAV_CMD_DO_DIGICAM_CONTROL) in _commands(rt)
+    assert rt._request_scan(1)  # a scan asked for again: of the payload, as of an autopilot
+    assert _commands(rt) == [(1, 100, ML.MAV_CMD_REQUEST_MESSAGE)]
     assert rt.vehicle_link[1] == 0  # the camera's heartbeat does not move the vehicle
     rt.receive(0, packet(scan(), compid=154), 1.0)  # the scans come from another component
     rt._trigger_scan(1)

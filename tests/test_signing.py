@@ -118,3 +118,21 @@ def test_key_files(tmp_path, capsys):
     assert cli.main(["run", "missions/small.yaml", "--setup-signing"]) == 2
     err = capsys.readouterr().err
     assert "empty" in err and "--setup-signing needs --signing-key" in err
+
+
+def test_a_key_from_setup_signing_signs_from_a_minute_past_its_timestamp(small_mission):
+    """As ArduPilot's load_signing_key (and SITL, tests/test_sitl.py): the vehicle's first
+    signed packets carry the initial timestamp plus a minute, so nothing signed with the
+    key before can be replayed to it."""
+    from vehicle_sim.fleet import Fleet
+
+    fleet = Fleet(small_mission, seed=1, start_time=EPOCH)
+    v = fleet.vehicles[1]
+    fleet.step(EPOCH + 2.0)
+    v.outgoing()
+    initial = signing.timestamp_of(EPOCH + 600.0)  # ahead of the vehicle's clock
+    setup = ML.MAVLink_setup_signing_message(1, 0, list(KEY), initial)
+    v.receive(setup.pack(new_codec(255, 190)), EPOCH + 2.0)
+    fleet.step(EPOCH + 4.0)
+    stamps = [int.from_bytes(p[-12:-6], "little") for p in v.outgoing() if p[2] & 1]
+    assert stamps and initial + 60 * 100_000 <= min(stamps) < initial + 61 * 100_000

@@ -62,8 +62,13 @@ class SimVehicle(MissionHandlers, MavlinkHandlers):
     """One vehicle: ArduCopter-like autopilot, kinematics and search sensor."""
 
     def __init__(self, mission: Mission, uav: Uav, world: World, *, seed: int = 1,
-                 boot_time: float = 0.0, signing_key: bytes | None = None):
+                 boot_time: float = 0.0, signing_key: bytes | None = None,
+                 builtin_sensor: bool = True):
+        """`builtin_sensor` False: no search sensor of its own, as ArduCopter (the scans then
+        come from a payload, `vehicle_sim.payload`; DIGICAM_CONTROL is ACCEPTED and does
+        nothing, REQUEST_MESSAGE(SEARCH_SCAN) FAILED)."""
         self.mission = mission
+        self.builtin_sensor = builtin_sensor
         self.uav = uav
         self.sysid = uav.sysid
         self.world = world
@@ -284,7 +289,7 @@ class SimVehicle(MissionHandlers, MavlinkHandlers):
                         self._alive = False
                         return
             self._inside = inside
-        cell = self.sensor.tick(x, y, b.alt, v.flying)
+        cell = self.sensor.tick(x, y, b.alt, v.flying) if self.builtin_sensor else None
         if cell is not None:
             self._scan(cell, t, x, y)
 

@@ -22,7 +22,9 @@ class Fleet:
     """The mission's vehicles, keyed by system id in ascending order."""
 
     def __init__(self, mission: Mission, seed: int = 1, start_time: float = 0.0,
-                 signing_key: bytes | None = None):
+                 signing_key: bytes | None = None, builtin_sensor: bool = True):
+        """`builtin_sensor` False: the vehicles have no search sensor of their own (their
+        scans come from payloads, `vehicle_sim.payload`), as ArduCopters."""
         if mission.truth is None:
             raise MissionError(f"mission {mission.name!r}: truth: missing; the simulator needs "
                                "the ground truth (targets and threats)")
@@ -32,7 +34,7 @@ class Fleet:
         self.world = World(self.grid, mission.sensor, mission.truth, mission.events)
         self.vehicles: dict[int, SimVehicle] = {
             u.sysid: SimVehicle(mission, u, self.world, seed=seed, boot_time=start_time,
-                                signing_key=signing_key)
+                                signing_key=signing_key, builtin_sensor=builtin_sensor)
             for u in sorted(mission.uavs, key=lambda u: u.sysid)
         }
 

@@ -31,6 +31,7 @@ __all__ = ["COMPID", "Command", "MavlinkHandlers"]
 COMPID = 1        # MAV_COMP_ID_AUTOPILOT1
 FORCE_ARM = 2989.0
 FORCE_DISARM = 21196.0
+SIGNING_MINUTE = 60 * 100_000  # a minute in signing timestamp units (10 us)
 INFO, WARNING = 6, 4
 _m = mavlink()
 ACCEPTED, TEMP_REJECTED, DENIED = (_m.MAV_RESULT_ACCEPTED, _m.MAV_RESULT_TEMPORARILY_REJECTED,
@@ -78,6 +79,7 @@ class MavlinkHandlers:
     origin: LatLon
     ground_alt: float
     scans: list[Scan]
+    builtin_sensor: bool
     signing_key: bytes | None
     refused_unsigned: int
     _set_signing: Callable[[bytes | None, int], None]
@@ -139,14 +141,17 @@ class MavlinkHandlers:
     def _on_setup_signing(self, msg: Any) -> None:
         """SETUP_SIGNING: the key and initial timestamp, kept and used at once on every link;
         an all-zero key and timestamp turns signing off. Once signing is on, only a packet
-        signed with the current key gets here (the parser refuses the rest)."""
+        signed with the current key gets here (the parser refuses the rest). As ArduPilot
+        (`GCS_MAVLINK::load_signing_key`, measured on SITL) it signs from a minute past the
+        initial timestamp: a key's last saved timestamp plus a minute, so nothing signed
+        before can be replayed to it."""
         if not self._for_me(msg):
             return
         key = bytes(msg.secret_key)
         if not any(key) and msg.initial_timestamp == 0:
             self._set_signing(None, 0)
             return
-        self._set_signing(key, int(msg.initial_timestamp))
+        self._set_signing(key, int(msg.initial_timestamp) + SIGNING_MINUTE)
 
     def _on_heartbeat(self, msg: Any) -> None:
         if msg.get_srcSystem() == int(self.params["SYSID_MYGCS"]):
@@ -234,8 +239,8 @@ class MavlinkHandlers:
         """Shoot (param5 = 1). param6 is MAVLink's command identity: a shot asked for again
         with the same non-zero identity by the same station is taken once, and its scan
         resent (same scan_seq, same detections), not drawn anew; 0 shoots every time."""
-        if c.x != 1:
-            return ACCEPTED    # zoom, focus and the like: nothing to do
+        if c.x != 1 or not self.builtin_sensor:
+            return ACCEPTED    # zoom, focus and the like, or no camera: nothing to do
         identity = _as_int(c.y) if math.isfinite(c.y) else None
         if identity:
             last = self.shots.get(c.src)

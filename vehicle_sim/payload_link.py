@@ -1,13 +1,14 @@
 """`vehicle-sim payload`: the search payload (`vehicle_sim.payload`) on real links.
 
     vehicle-sim payload MISSION --sysid N --autopilot tcp:127.0.0.1:5760 \
-        --gcs udpout:127.0.0.1:14550 [--seed S] [--drop F]
+        --gcs udpout:127.0.0.1:14550 [--seed S] [--drop F] [--signing-key FILE]
 
 The autopilot link and the GCS link are pymavlink connection strings (`tcp:`, `udpin:`,
 `udpout:`, a serial device `/dev/ttyAMA0,921600` on a companion computer); pymavlink's own
 transports move the bytes. The autopilot link is retried until it opens (SITL may still be
 starting), and a TCP link that drops is reconnected. Runs until SIGINT or SIGTERM, then
-prints what it forwarded and scanned and exits 0; bad usage or a bad mission exits 2.
+prints what it forwarded and scanned and exits 0; bad usage, a bad mission or an unusable
+key file exits 2. The wall clock is read here only: it drives the signing timestamps.
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ import sys
 import time
 from collections.abc import Sequence
 
-from swarm_common.mission import MissionError, load_mission
+from swarm_common import SwarmError
+from swarm_common.mission import load_mission
 
 __all__ = ["main"]
 
@@ -89,7 +91,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the ground station's link, e.g. udpout:127.0.0.1:14550")
     p.add_argument("--seed", type=int, default=1, help="sensor noise seed (default 1)")
     p.add_argument("--drop", type=float, default=0.0, metavar="F",
-                   help="lose this fraction of scans (seeded), to test the planner")
+                   help="lose this fraction of the scan report datagrams (seeded, resends "
+                        "too), to test the planner")
+    p.add_argument("--signing-key", metavar="FILE",
+                   help="start with MAVLink 2 signing on, with the vehicle's key in FILE (a "
+                        "provisioned payload); otherwise a SETUP_SIGNING for its system "
+                        "turns it on")
     p.add_argument("--connect-timeout", type=float, default=60.0, metavar="S",
                    help="wall seconds to keep trying to open the autopilot link (default 60)")
     return p
@@ -101,8 +108,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         mission = load_mission(args.mission)
         from vehicle_sim.payload import Payload
 
-        payload = Payload(mission, args.sysid, seed=args.seed, drop=args.drop)
-    except MissionError as exc:
+        key = None
+        if args.signing_key:
+            from swarm_common.signing import load_key
+
+            key = load_key(args.signing_key)
+        payload = Payload(mission, args.sysid, seed=args.seed, drop=args.drop, signing_key=key,
+                          now=time.time())
+    except SwarmError as exc:  # a bad mission or key file
         print(f"vehicle-sim payload: {exc}", file=sys.stderr)
         return 2
     stop = {"signal": None}
@@ -126,6 +139,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 select.select(fds, [], [], 0.01)
             else:
                 time.sleep(0.005)
+            payload.touch(time.time())
             for data in autopilot.recv():
                 payload.from_autopilot(data)
             for data in gcs.recv():
@@ -142,6 +156,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             signal.signal(s, handler)
     print(f"vehicle-sim payload: stopped; {payload.forwarded['to_gcs']} packets to the gcs, "
           f"{payload.forwarded['to_autopilot']} to the autopilot, {payload.scans_taken} scans "
-          f"({payload.scans_dropped} dropped), {payload.junk_bytes} bytes of non-MAVLink",
+          f"({payload.resends} resent, {payload.reports_dropped} report datagrams dropped), "
+          f"{payload.refused_unsigned} packets refused for signing, {payload.junk_bytes} "
+          "bytes of non-MAVLink",
           flush=True)
     return 0
