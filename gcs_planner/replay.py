@@ -1,9 +1,9 @@
 """Replay a mission log: rebuild what happened, score it, re-decide it.
 
-`read_log(path)` reads a tlog with pymavlink's `mavlogfile` (our dialect's codec swapped in)
-into a `Timeline`: per vehicle its track, mode changes, scans and the targets it was sent,
-plus the planner's decision journal (SEARCH_DECISION), confirmations (SEARCH_TARGET) and
-mission header (SEARCH_MISSION). Times are the log's own timestamps.
+`read_log(path)` reads a tlog into a `Timeline` (records found by `tlog.TlogReader`, the
+ones replay uses decoded by pymavlink): per vehicle its track, mode changes, scans and the
+targets it was sent, plus the planner's decision journal (SEARCH_DECISION), confirmations
+(SEARCH_TARGET) and mission header (SEARCH_MISSION). Times are the log's own timestamps.
 
 `record_of(timeline)` turns the journal back into the `MissionRecord` the live run built, so
 `summary.summarize` gives the live run's summary, field for field. A log without a journal
@@ -33,6 +33,7 @@ from gcs_planner.headless import make_agents
 from gcs_planner.record import MissionRecord, ScanRecord, VehicleRecord
 from gcs_planner.reports import observation, threat_from_report
 from gcs_planner.runtime import GCS_SYSID
+from gcs_planner.tlog import SNIFF_BYTES, TlogReader
 from swarm_common import SwarmError
 from swarm_common.dialect import mavlink
 from swarm_common.events import silent_at
@@ -43,10 +44,6 @@ from swarm_common.mission import METHOD_IDS, Grid, Mission, Origin
 __all__ = ["Divergence", "LogError", "Rerun", "Timeline", "read_log", "record_of", "redecide"]
 
 ML = mavlink()
-_PLAUSIBLE = (315532800.0, 4102444800.0)  # 1980 .. 2100
-_SNIFF_BYTES = 65536
-_ZERO_CHUNK = 4096  # a run of zeros at least this long is skipped at once
-_PROGRESS_BYTES = 8 * 1024 * 1024
 
 
 class LogError(SwarmError):
@@ -91,7 +88,7 @@ class Timeline:
     first_t: float | None = None
     last_t: float | None = None
     messages: int = 0
-    bad: int = 0
+    damage: list[tuple[int, int]] = field(default_factory=list)  # [start, end) bytes
     warnings: list[str] = field(default_factory=list)
     origins: dict[int, LatLon] = field(default_factory=dict)
     tracks: dict[int, list[tuple[float, float, float, float]]] = field(
@@ -111,6 +108,7 @@ class Timeline:
 # ---------------------------------------------------------------------------- reading
 
 def _open(path: Path):
+    """pymavlink's own tlog reader with our codec: what `TlogReader` is tested against."""
     from pymavlink import mavutil
 
     log = mavutil.mavlogfile(str(path), robust_parsing=True)
@@ -121,24 +119,14 @@ def _open(path: Path):
     return log
 
 
-def _skip_zeros(f) -> int:
-    """At a run of zero bytes of at least a chunk: seek past it, return its length (else 0,
-    position unchanged). A log padded with gigabytes of zeros is skipped at disk speed
-    instead of being parsed byte by byte."""
-    start = f.tell()
-    chunk = f.read(_ZERO_CHUNK)
-    if len(chunk) < _ZERO_CHUNK or chunk.count(0) != len(chunk):
-        f.seek(start)
-        return 0
-    while True:
-        chunk = f.read(_ZERO_CHUNK)
-        if not chunk:
-            break
-        rest = chunk.lstrip(b"\0")
-        if rest:
-            f.seek(f.tell() - len(rest))
-            break
-    return f.tell() - start
+# what replay reads: the ground station's journal, header, confirmations and targets, the
+# vehicles' heartbeats, positions, origins and scans; every other record is only counted
+_FROM_GCS = {ML.MAVLINK_MSG_ID_SEARCH_MISSION, ML.MAVLINK_MSG_ID_SEARCH_DECISION,
+             ML.MAVLINK_MSG_ID_SEARCH_TARGET, ML.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED}
+_FROM_VEHICLES = {ML.MAVLINK_MSG_ID_HEARTBEAT, ML.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
+                  ML.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, ML.MAVLINK_MSG_ID_SEARCH_THREAT,
+                  ML.MAVLINK_MSG_ID_SEARCH_SCAN}
+_HEARTBEAT = ML.MAVLINK_MSG_ID_HEARTBEAT
 
 
 def read_log(path: str | Path,
@@ -147,7 +135,8 @@ def read_log(path: str | Path,
 
     Damaged regions (bytes that are no record) are reported in `warnings` with their place,
     their size and how many records they took; runs of zeros are skipped fast; `progress`
-    (bytes read, size) is called every few megabytes."""
+    (bytes read, size) is called every few megabytes. The records are found by
+    `tlog.TlogReader` and only those replay uses are decoded, by pymavlink."""
     path = Path(path)
     try:
         size = os.path.getsize(path)
@@ -155,55 +144,51 @@ def read_log(path: str | Path,
         raise LogError(f"{path}: cannot read: {exc.strerror or exc}") from None
     if size == 0:
         raise LogError(f"{path}: empty file, not a tlog")
-    log = _open(path)
     tl = Timeline(path=str(path))
-    good_end = 0
     pending: dict[tuple[int, int], dict] = {}
     threats: dict[tuple[int, int], dict[int, tuple]] = defaultdict(dict)
     last_mode: dict[int, tuple[int, bool]] = {}
-    damage: list[list[int]] = []  # [start byte, end byte, bad records]
-    next_progress = _PROGRESS_BYTES
+    last_beat: dict[int, bytes] = {}  # each sender's last heartbeat frame, less seq and CRC
+    codec = ML.MAVLink(None, srcSystem=GCS_SYSID, srcComponent=0)
+    reader = TlogReader(path, types=_FROM_GCS | _FROM_VEHICLES, progress=progress)
     try:
-        while True:
-            if progress is not None and log.f.tell() >= next_progress:
-                progress(log.f.tell(), size)
-                next_progress = log.f.tell() + _PROGRESS_BYTES
-            msg = log.recv_msg()
-            if msg is None:
-                break
-            if msg.get_type() == "BAD_DATA" or not (_PLAUSIBLE[0] <= msg._timestamp
-                                                     <= _PLAUSIBLE[1]):
-                tl.bad += 1
-                if tl.messages == 0 and log.f.tell() > _SNIFF_BYTES:
-                    break
-                if not damage or damage[-1][1] != -1:
-                    damage.append([good_end, -1, 0])
-                damage[-1][2] += 1
-                _skip_zeros(log.f)
+        for rec in reader:
+            mid, src, frame = rec.msgid, rec.srcsys, rec.frame
+            if src == GCS_SYSID:
+                if mid not in _FROM_GCS:
+                    continue
+            elif mid not in _FROM_VEHICLES:
                 continue
-            t = msg._timestamp
-            if damage and damage[-1][1] == -1:
-                damage[-1][1] = log.f.tell() - len(msg.get_msgbuf()) - 8
-            tl.messages += 1
-            good_end = log.f.tell()
-            if tl.first_t is None:
-                tl.first_t = t
-            tl.last_t = t
-            _take(tl, msg, t, pending, threats, last_mode)
-    finally:
-        log.close()
-    if progress is not None:
-        progress(size, size)
-    damaged = sum(end - start for start, end, _ in damage if end > start)
+            if mid == _HEARTBEAT:
+                if src == GCS_SYSID:
+                    continue
+                # the same heartbeat again (nearly all of them) says nothing new
+                beat = frame[5:-2] if frame[0] == 0xFD else frame[3:-2]
+                if last_beat.get(src) == beat:
+                    continue
+                last_beat[src] = beat
+            try:
+                msg = codec.decode(bytearray(frame))
+            except ML.MAVError:  # the CRC was good; a frame pymavlink still refuses
+                continue
+            msg._timestamp = rec.time  # as pymavlink's log reader sets it
+            tl.messages = rec.index
+            _take(tl, msg, rec.time, pending, threats, last_mode)
+    except OSError as exc:
+        raise LogError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    tl.messages = reader.records
+    tl.first_t, tl.last_t = reader.first_t, reader.last_t
+    tl.damage = list(reader.damage)
+    good_end = reader.good_end
+    damaged = sum(end - start for start, end in reader.damage)
     per_record = max(1.0, (good_end - damaged) / max(1, tl.messages))
-    for start, end, _ in damage:
-        if end != -1 and end > start:
-            tl.warnings.append(f"{path}: damaged from byte {start} to {end}: {end - start} "
-                               f"bytes skipped, about {round((end - start) / per_record)} "
-                               f"records lost (at {per_record:.0f} bytes a record)")
+    for start, end in reader.damage:
+        tl.warnings.append(f"{path}: damaged from byte {start} to {end}: {end - start} "
+                           f"bytes skipped, about {round((end - start) / per_record)} "
+                           f"records lost (at {per_record:.0f} bytes a record)")
     if tl.messages == 0:
         raise LogError(f"{path}: not a MAVLink tlog (no packet with a plausible timestamp in "
-                       f"{min(size, max(good_end, _SNIFF_BYTES))} bytes)")
+                       f"{min(size, max(good_end, SNIFF_BYTES))} bytes)")
     if size - good_end > 0:
         tl.warnings.append(f"{path}: the log ends {size - good_end} bytes after its last whole "
                            f"record (byte {good_end}, t = {tl.last_t - tl.first_t:.1f} s); "

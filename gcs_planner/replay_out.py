@@ -11,8 +11,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from gcs_planner.replay import _PLAUSIBLE, _open
 from gcs_planner.runtime import GCS_SYSID
+from gcs_planner.tlog import TlogReader
 from gcs_planner.transport import open_link
 
 __all__ = ["play"]
@@ -24,29 +24,21 @@ def play(path: str | Path, url: str, speed: float = 1.0, *,
          log: Callable[[str], None] = print) -> int:
     """Send the log's vehicle packets to `url`; return how many were sent."""
     link = open_link(url)
-    reader = _open(Path(path))
     sent = 0
     start_log = None
     start = clock()
     try:
-        while True:
-            msg = reader.recv_msg()
-            if msg is None:
-                break
-            if msg.get_type() == "BAD_DATA" or msg.get_srcSystem() == GCS_SYSID:
-                continue
-            t = msg._timestamp
-            if not _PLAUSIBLE[0] <= t <= _PLAUSIBLE[1]:
+        for rec in TlogReader(Path(path)):  # the good records; damage is skipped
+            if rec.srcsys == GCS_SYSID:
                 continue
             if start_log is None:
-                start_log = t
-            wait = start + (t - start_log) / speed - clock()
+                start_log = rec.time
+            wait = start + (rec.time - start_log) / speed - clock()
             if wait > 0:
                 sleep(wait)
-            link.send(bytes(msg.get_msgbuf()))
+            link.send(rec.frame)
             sent += 1
     finally:
-        reader.close()
         link.close()
     log(f"sent {sent} packets to {url} in {clock() - start:.1f} s")
     return sent

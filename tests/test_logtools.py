@@ -72,3 +72,16 @@ def test_mavflighttime_and_mavsummarize_agree_with_the_summary(demo, tmp_path):
     assert distance / 1000.0 == pytest.approx(flight["flown_distance_km"], rel=0.05)
     assert moving == pytest.approx(flight["flown_moving_s"], rel=0.05)
     assert moving > 100
+
+
+def test_replay_of_the_demo_log_redecides_and_gives_its_summary(demo, tmp_path):
+    """The demo's own tlog (vehicle-sim in its process, over UDP) through `replay`: every
+    decision re-made agrees, and the summary is the demo's, field for field."""
+    out, summary = demo
+    p = subprocess.run([sys.executable, "-m", "gcs_planner.cli", "replay",
+                        str(out / "mission.tlog"), "--mission", str(out / "mission.yaml"),
+                        "--redecide", "--json", str(tmp_path / "replay.json")],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert re.search(r"redecide: all \d+ decisions agree with the log", p.stdout), p.stdout
+    assert json.loads((tmp_path / "replay.json").read_text()) == summary

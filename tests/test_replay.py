@@ -220,3 +220,114 @@ def test_a_damaged_region_is_reported_and_zeros_are_skipped(flown, tmp_path):
     assert tl.messages == clean.messages
     assert any("after its last whole record" in w for w in tl.warnings)
     assert seen and seen[-1] == os.path.getsize(padded)
+
+
+def _pymavlink_records(path):
+    """pymavlink mavlogfile's good records (the reference): (time, frame) in order."""
+    from gcs_planner.replay import _open
+    from gcs_planner.tlog import PLAUSIBLE
+
+    reader, out = _open(path), []
+    try:
+        while (msg := reader.recv_msg()) is not None:
+            if msg.get_type() != "BAD_DATA" and PLAUSIBLE[0] <= msg._timestamp <= PLAUSIBLE[1]:
+                out.append((msg._timestamp, bytes(msg.get_msgbuf())))
+    finally:
+        reader.close()
+    return out
+
+
+def _record_end(path, near: int) -> int:
+    """The end of the last record of the log at `path` that ends at or before byte `near`."""
+    from gcs_planner.tlog import TlogReader
+
+    end = 0
+    for rec in TlogReader(path):
+        if end + 8 + len(rec.frame) > near:
+            return end
+        end += 8 + len(rec.frame)
+    return end
+
+
+def _fast_records(path, **kwargs):
+    from gcs_planner.tlog import TlogReader
+
+    reader = TlogReader(path, **kwargs)
+    return [(r.time, r.frame) for r in reader], reader
+
+
+@pytest.mark.parametrize("damage", ["none", "noise", "noise2", "zeros", "zero tail", "cut"])
+def test_the_fast_reader_gives_pymavlinks_records(flown, tmp_path, damage):
+    """TlogReader finds exactly the records pymavlink's own reader does, in a whole log,
+    around a damaged region (noise or zeros) in its middle, before a zero tail and in a log
+    cut mid-record; and it says where the damage was."""
+    d, _ = flown
+    data = (d / "mission.tlog").read_bytes()
+    if damage != "none":  # pymavlink's reader is slow: a part of the log is enough
+        data = data[:_record_end(d / "mission.tlog", 300_000)]
+    mid = len(data) // 2
+    if damage.startswith("noise"):
+        rng = np.random.default_rng(3 if damage == "noise" else 11)
+        data = data[:mid] + rng.bytes(4096) + data[mid + 4096:]
+    elif damage == "zeros":
+        data = data[:mid] + bytes(20_000) + data[mid:]
+    elif damage == "zero tail":
+        data = data + bytes(64 * 1024)
+    elif damage == "cut":
+        data = data[:mid]
+    path = tmp_path / "log.tlog"
+    path.write_bytes(data)
+    fast, reader = _fast_records(path)
+    slow = _pymavlink_records(path)
+    assert len(fast) > 1000 and fast == slow
+    assert reader.records == len(fast)
+    assert reader.first_t == fast[0][0] and reader.last_t == fast[-1][0]
+    if damage in ("none", "zero tail", "cut"):
+        assert reader.damage == []
+    else:
+        ((start, end),) = reader.damage
+        assert start <= mid and end >= mid + (20_000 if damage == "zeros" else 4096) - 300
+    if damage == "cut":
+        assert len(data) - 300 < reader.good_end <= len(data)
+    else:
+        assert reader.good_end == len(data) - (64 * 1024 if damage == "zero tail" else 0)
+
+
+def test_the_fast_reader_keeps_every_record_that_bit_flips_spared(flown, tmp_path):
+    """Thirty flipped bits: every record whose frame is intact is found (pymavlink's reader
+    can lose some after a bad length), and nothing pymavlink finds is missed."""
+    from gcs_planner.tlog import PLAUSIBLE, TlogReader
+
+    d, _ = flown
+    data = (d / "mission.tlog").read_bytes()[:_record_end(d / "mission.tlog", 300_000)]
+    bounds, o = [], 0
+    for rec in TlogReader(d / "mission.tlog"):
+        if o >= len(data):
+            break
+        bounds.append((o, o + 8 + len(rec.frame)))
+        o += 8 + len(rec.frame)
+    rng = np.random.default_rng(5)
+    flips = sorted({int(i) for i in rng.integers(0, len(data), 30)})
+    broken = bytearray(data)
+    for i in flips:
+        broken[i] ^= 1 << int(rng.integers(0, 8))
+    path = tmp_path / "flipped.tlog"
+    path.write_bytes(bytes(broken))
+    fast, _ = _fast_records(path)
+    intact = [(int.from_bytes(broken[s:s + 8], "big") * 1e-6, bytes(broken[s + 8:e]))
+              for s, e in bounds if not any(s + 8 <= i < e for i in flips)]
+    intact = [(t, f) for t, f in intact if PLAUSIBLE[0] <= t <= PLAUSIBLE[1]]  # a flipped
+    assert len(intact) > 5000 and set(intact) <= set(fast)  # time is no record either
+    assert set(_pymavlink_records(path)) <= set(fast)
+
+
+def test_the_fast_reader_hands_back_only_the_types_asked_for(flown):
+    from gcs_planner.tlog import TlogReader
+    from swarm_common.dialect import mavlink
+
+    d, _ = flown
+    every = list(TlogReader(d / "mission.tlog"))
+    scans = mavlink().MAVLINK_MSG_ID_SEARCH_SCAN
+    reader = TlogReader(d / "mission.tlog", types={scans})
+    assert list(reader) == [r for r in every if r.msgid == scans]
+    assert reader.records == len(every) == every[-1].index
