@@ -210,6 +210,12 @@ def cmd_sitl(args) -> int:
         raise MissionError(f"--speedup: must be > 0, got {args.speedup}")
     run_args = [a for opt in ("tlog", "json", "plot") if getattr(args, opt)
                 for a in (f"--{opt}", str(Path(getattr(args, opt)).resolve()))]
+    if args.signing_key:
+        from swarm_common.signing import load_key
+
+        load_key(args.signing_key)  # a bad key file: exit 2 before anything starts
+        # SITL starts wiped, with no key: the planner gives it (and the payload) the key
+        run_args += ["--signing-key", str(Path(args.signing_key).resolve()), "--setup-signing"]
     return fly_fleet(args.mission, binary=binary, speedup=args.speedup, seed=args.seed,
                      drop=args.drop, run_args=run_args,
                      keep=str(Path(args.keep).resolve()) if args.keep else None)
@@ -573,6 +579,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tlog")
     p.add_argument("--json")
     p.add_argument("--plot")
+    p.add_argument("--signing-key", metavar="FILE",
+                   help="fly signed (MAVLink 2): the planner first gives each SITL and its "
+                        "payload the key in FILE with SETUP_SIGNING, then signs everything "
+                        "and drops what is not signed")
+    p.add_argument("--setup-signing", action="store_true",
+                   help="implied by --signing-key (SITL starts wiped, with no key)")
     p.set_defaults(func=cmd_sitl)
 
     p = sub.add_parser(

@@ -205,18 +205,28 @@ def scenario_signing() -> dict:
             sitl.wait_listening()
             conn0 = connect(sitl.url)
             conn0.wait_heartbeat(timeout=30)
-            conn0.mav.setup_signing_send(1, 1, list(key), signing.timestamp_of(time.time()))
+            initial = signing.timestamp_of(time.time())
+            conn0.mav.setup_signing_send(1, 1, list(key), initial)
             time.sleep(1.0)
             conn1 = connect(sitl.url_serial1)
             conn1.target_system = 1
+            first = conn1.recv_match(type="HEARTBEAT", blocking=True, timeout=5)
             unsigned = _acked(conn1, 512)
             signing.enable(conn1.mav, wrong, link_id=3, now=time.time())
             wrong_key = _acked(conn1, 512)
             signing.enable(conn1.mav, key, link_id=3, now=time.time())
             signed = _acked(conn1, 512)
             hb = conn1.recv_match(type="HEARTBEAT", blocking=True, timeout=5)
+            conn0.target_system = 1
             out = {"unsigned": unsigned, "wrong_key": wrong_key, "signed": signed,
-                   "heartbeat_signed": bool(hb is not None and hb.get_signed())}
+                   "heartbeat_signed": bool(hb is not None and hb.get_signed()),
+                   # the signature block of its first heartbeat on SERIAL1: link id, and the
+                   # timestamp against SETUP_SIGNING's initial one, in seconds
+                   "serial1_link_id": first.get_msgbuf()[-13] if first else None,
+                   "timestamp_past_initial_s": (int.from_bytes(
+                       first.get_msgbuf()[-12:-6], "little") - initial) / 1e5 if first else None,
+                   # SERIAL0 is channel 0, ArduPilot's USB: unsigned still answered
+                   "unsigned_on_serial0": _acked(conn0, 512)}
             conn0.close()
             conn1.close()
             return out
@@ -224,7 +234,124 @@ def scenario_signing() -> dict:
             sitl.stop()
 
 
-SCENARIOS = {"boot": scenario_boot, "sigkill": scenario_sigkill, "signing": scenario_signing}
+def _wait_for_line(path: Path, text: str, proc, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if text in path.read_text(errors="replace"):
+            return
+        if proc.poll() is not None:
+            raise RuntimeError(f"the planner exited {proc.returncode} before {text!r}: "
+                               f"{path.read_text(errors='replace')[-3000:]}")
+        time.sleep(0.05)
+    raise TimeoutError(f"no {text!r} after {timeout:.0f} s: "
+                       f"{path.read_text(errors='replace')[-3000:]}")
+
+
+def _attack(conn, sysid: int) -> None:
+    """What a stranger sends to take a flying copter: LAND (the command and the mode) and a
+    forced DISARM, as the ground station's own system id."""
+    ml = conn.mav
+    ml.command_long_send(sysid, 1, mavutil.mavlink.MAV_CMD_NAV_LAND, 0, 0, 0, 0, 0, 0, 0, 0)
+    ml.command_long_send(sysid, 1, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, 21196,
+                         0, 0, 0, 0, 0)
+    ml.set_mode_send(sysid, mavutil.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 9)
+
+
+def _forge_to_planner(port: int, count: int) -> int:
+    """Unsigned packets as UAV 1 to the planner's port: a heartbeat saying it landed and
+    disarmed (a take-over, if believed) and a scan full of detections (a false target)."""
+    import socket
+
+    from swarm_common.dialect import mavlink, new_codec
+
+    ml = mavlink()
+    ap, cam = new_codec(1, 1), new_codec(1, 100)
+    sent = 0
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        for k in range(count):
+            hb = ml.MAVLink_heartbeat_message(ml.MAV_TYPE_QUADROTOR,
+                                              ml.MAV_AUTOPILOT_ARDUPILOTMEGA, 1, 9, 3, 3)
+            scan = ml.MAVLink_search_scan_message(0, 60000 + k, 5, 5, 0, 0, 100.0, 0, 1, 9,
+                                                  [0, 1, -1, 0, 0, 1, 1, -1, -1] + [0] * 31,
+                                                  [0, 0, 0, 1, -1, 1, -1, 1, -1] + [0] * 31, 0)
+            for data in (hb.pack(ap), scan.pack(cam)):
+                sock.sendto(data, ("127.0.0.1", port))
+                sent += 1
+            time.sleep(0.05)
+    return sent
+
+
+def scenario_signed_flight(workdir: str, speedup: str = "10") -> dict:
+    """One SITL copter and its payload; the planner (--signing-key, --setup-signing) gives
+    both the key with SETUP_SIGNING and flies the whole search signed. Once the copter
+    searches, a stranger on SITL's SERIAL2 (a second telemetry radio) sends LAND, SET_MODE
+    LAND and a forced DISARM unsigned, then signed with a wrong key, and watches the
+    copter's heartbeats there (telemetry goes to every port); and forges unsigned packets as
+    UAV 1 to the planner's port. `workdir` holds mission.yaml and signing.key; the planner
+    writes signed.tlog and signed.json there."""
+    from gcs_planner.sitl import sitl_ports
+    from swarm_common import signing
+
+    work = Path(workdir)
+    mission_path = work / "mission.yaml"
+    mission = load_mission(mission_path)
+    sysid = mission.uavs[0].sysid
+    wrong = bytes(32 * [7])
+    fleet = SitlFleet.start(mission_path, mission, find_arducopter(), work / "fleet",
+                            speedup=float(speedup))
+    planner = stranger = None
+    err_path, out_path = work / "planner.err", work / "planner.out"
+    try:
+        with open(err_path, "wb") as err, open(out_path, "wb") as out:
+            planner = subprocess.Popen(
+                [sys.executable, "-m", "gcs_planner.cli", "run", str(mission_path),
+                 "--speedup", speedup, "--seed", "1", "--connect", fleet.gcs_urls[0],
+                 "--signing-key", str(work / "signing.key"), "--setup-signing",
+                 "--tlog", str(work / "signed.tlog"), "--json", str(work / "signed.json")],
+                stdout=out, stderr=err, stdin=subprocess.DEVNULL)
+        _wait_for_line(err_path, f"UAV {sysid}: climbing -> searching", planner, 150)
+        stranger = mavutil.mavlink_connection(
+            f"tcp:127.0.0.1:{sitl_ports(0)['serial2']}", source_system=255,
+            source_component=190)
+        _attack(stranger, sysid)                                   # unsigned
+        signing.enable(stranger.mav, wrong, link_id=2, now=time.time())
+        _attack(stranger, sysid)                                   # with a wrong key
+        signing.disable(stranger.mav)  # to read SITL's signed telemetry without the key
+        forged = _forge_to_planner(int(fleet.gcs_urls[0].rsplit(":", 1)[1]), 10)
+        heartbeats, acks = [], []
+        watch_until = time.monotonic() + 3.0                       # 30 s of SITL time at 10x
+        while time.monotonic() < watch_until:
+            m = stranger.recv_match(blocking=True, timeout=0.2)
+            if m is None or m.get_srcSystem() != sysid or m.get_srcComponent() != 1:
+                continue
+            if m.get_type() == "HEARTBEAT":
+                heartbeats.append((m.custom_mode, bool(m.base_mode & 128)))
+            elif m.get_type() == "COMMAND_ACK":
+                acks.append((m.command, m.result))
+        # the control: on that same port a command signed with the key is answered
+        signing.enable(stranger.mav, signing.load_key(work / "signing.key"), link_id=2,
+                       now=time.time())
+        stranger.target_system = sysid
+        signed_ack = _acked(stranger, mavutil.mavlink.MAV_CMD_REQUEST_MESSAGE)
+        planner.wait(240)
+        result = {"rc": planner.returncode, "heartbeats_after": heartbeats,
+                  "acks_to_stranger": acks, "forged": forged, "signed_ack": signed_ack,
+                  "planner_out": out_path.read_text(errors="replace"),
+                  "planner_err": err_path.read_text(errors="replace")[-4000:]}
+    finally:
+        if stranger is not None:
+            stranger.close()
+        if planner is not None and planner.poll() is None:
+            planner.kill()
+            planner.wait()
+        fleet.stop()
+    # what the payload refused and resent, printed when it stops
+    result["payload_log"] = (work / "fleet" / "payload0.log").read_text(errors="replace")
+    return result
+
+
+SCENARIOS = {"boot": scenario_boot, "sigkill": scenario_sigkill, "signing": scenario_signing,
+             "signed_flight": scenario_signed_flight}
 
 
 def main(argv: list[str]) -> int:

@@ -186,3 +186,66 @@ def test_sitl_enforces_signing_as_vehicle_sim_does():
     assert r["unsigned"] is None and r["wrong_key"] is None
     assert r["signed"] == 0  # MAV_RESULT_ACCEPTED
     assert r["heartbeat_signed"]
+    # what vehicle-sim follows (docs/vehicle-sim.md, Signing) or documents as different:
+    # signing from a minute past the initial timestamp; one link id per serial port; SERIAL0,
+    # channel 0, taken for USB and never checked
+    assert 60.0 <= r["timestamp_past_initial_s"] < 90.0, r
+    assert r["serial1_link_id"] == 1
+    assert r["unsigned_on_serial0"] == 0
+
+
+def _signed(m) -> bool:
+    buf = m.get_msgbuf()
+    return buf[0] == 0xFD and bool(buf[2] & 1)
+
+
+def test_a_whole_search_flown_signed_against_sitl_refuses_a_strangers_land(tmp_path):
+    """MAVLink 2 signing end to end against ArduCopter itself: one SITL copter and its
+    payload, `gcs-planner run --signing-key FILE --setup-signing`. The planner gives both
+    the key with SETUP_SIGNING and flies the whole search signed (armed, every decided cell
+    within 5 m, home, disarmed, the headless coverage); SITL and the payload sign everything
+    from then on. Mid-search a stranger on SITL's SERIAL2 sends LAND, SET_MODE LAND and a
+    forced DISARM unsigned and with a wrong key: SITL answers none and the copter flies on
+    in GUIDED, armed (while a command signed with the key is answered there). Unsigned
+    packets forged as UAV 1 to the planner's port (a landed, disarmed heartbeat, a scan of
+    false detections) are dropped and counted."""
+    import dataclasses
+
+    from gcs_planner.headless import simulate
+    from swarm_common.mission import dump_mission, load_mission
+
+    full = load_mission(ROOT / "missions" / "sitl.yaml")
+    mission = dataclasses.replace(full, uavs=full.uavs[:1], steps=4)
+    dump_mission(mission, tmp_path / "mission.yaml")
+    mission = load_mission(tmp_path / "mission.yaml")
+    (tmp_path / "signing.key").write_text(bytes(range(32)).hex() + "\n")
+    r = run_scenario("signed_flight", str(tmp_path), timeout=300)
+    assert r["rc"] == 0, r["planner_err"]
+    # the stranger: nothing answered, the copter kept flying the search
+    assert r["acks_to_stranger"] == []
+    assert len(r["heartbeats_after"]) >= 2
+    assert all(mode == 4 and armed for mode, armed in r["heartbeats_after"]), r
+    assert r["signed_ack"] == 0  # the control: signed with the key, the same port answers
+    # the forgeries to the planner: dropped and counted
+    trust = [line for line in r["planner_out"].splitlines() if line.startswith("trust:")]
+    assert trust and int(trust[0].split()[1]) >= r["forged"] == 20, r["planner_out"]
+    assert "UAV 1: signing with our key" in r["planner_err"]
+    msgs = tlog_messages(tmp_path / "signed.tlog")
+    ours = [m for m in msgs if m.get_srcSystem() == 1]
+    first = next(k for k, m in enumerate(ours) if _signed(m) and m.get_srcComponent() == 1)
+    # unsigned after that: only the forged heartbeats (logged as heard, then dropped; the
+    # forged scans are refused by the parser already, so not even logged)
+    unsigned_after = [m for m in ours[first:] if not _signed(m)]
+    assert [m.get_type() for m in unsigned_after] == ["HEARTBEAT"] * (r["forged"] // 2)
+    assert all(m.custom_mode == 9 for m in unsigned_after)
+    assert {m.get_srcComponent() for m in ours[first:] if _signed(m)} == {1, 100}
+    assert all(_signed(m) for m in msgs if m.get_srcSystem() == 255)  # the planner signs
+    r_flight = check_flight(mission, [m for m in msgs if m.get_srcSystem() != 1 or _signed(m)])
+    assert r_flight["armed"] == {1: True}
+    assert r_flight["decisions"] == {1: 5}, r_flight  # 4 decisions and the END entry
+    assert r_flight["missed"] == [], r_flight
+    dist, alt = r_flight["home"][1]
+    assert dist < 5.0 and alt < 1.0
+    assert r_flight["disarmed_at_end"] == {1: True}
+    live = json.loads((tmp_path / "signed.json").read_text())
+    assert live["coverage"] == pytest.approx(simulate(mission, 1).summary["coverage"])

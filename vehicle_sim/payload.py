@@ -109,6 +109,7 @@ class Payload:
         self.signing_key: bytes | None = None
         self.refused_unsigned = 0  # from the GCS side: unsigned, badly signed or replayed
         self.now = now
+        self._autopilot_timestamp = 0  # the latest signing timestamp the autopilot sent
         if signing_key is not None:
             self._set_signing(signing_key, signing.timestamp_of(now))
         self.forwarded = {"to_gcs": 0, "to_autopilot": 0}
@@ -118,8 +119,12 @@ class Payload:
     def from_autopilot(self, data: bytes) -> None:
         """Bytes from the autopilot's link (a stream: frames may be split anywhere)."""
         for msg in self._parse(self._from_ap, data):
-            self.to_gcs.append(bytes(msg.get_msgbuf()))
+            buf = bytes(msg.get_msgbuf())
+            self.to_gcs.append(buf)
             self.forwarded["to_gcs"] += 1
+            if len(buf) > 13 and buf[0] == 0xFD and buf[2] & 1:  # signed (MAVLink 2 flag)
+                self._autopilot_timestamp = max(self._autopilot_timestamp,
+                                                int.from_bytes(buf[-12:-6], "little"))
             if msg.get_srcSystem() != self.sysid or msg.get_srcComponent() != AUTOPILOT_COMPID:
                 continue
             mtype = msg.get_type()
@@ -300,9 +305,12 @@ class Payload:
         """Pack (signed, with a fresh timestamp, when signing is on) and advance the
         sequence; a resent report is packed anew, so it is never refused as a replay."""
         if self.signing_key is not None:
-            # never behind what the ground station signs with (a timestamp it accepted)
+            # never behind the timestamps of the ground station (those it accepted) or of
+            # the autopilot, whose clock (SITL's GPS time at --speedup) may run ahead: a
+            # receiver takes a new stream at most a minute behind its own timestamp
             self.codec.signing.timestamp = max(self.codec.signing.timestamp,
-                                               self._from_gcs.signing.timestamp)
+                                               self._from_gcs.signing.timestamp,
+                                               self._autopilot_timestamp)
         data = msg.pack(self.codec)
         self.codec.seq = (self.codec.seq + 1) % 256
         return data
