@@ -89,3 +89,32 @@ def test_fuzzed_messages_never_break_vehicle_sim():
     # still answers: a heartbeat and a parameter read
     ls.advance(2.0)
     assert ls.of_type(1, "HEARTBEAT")
+
+
+def test_fuzzed_messages_never_break_the_search_payload():
+    """The payload (vehicle_sim.payload) from both sides: every message type from a ground
+    station and from the autopilot, plus commands addressed to the payload itself with
+    extreme parameters (its triggers, its scan resends)."""
+    from vehicle_sim.payload import CAMERA_COMPID, Payload
+
+    p = Payload(small_mission(), 1, seed=3)
+    rng = np.random.default_rng(23)
+    codec = new_codec(255, 190)
+    t0 = time.monotonic()
+    for data in _packets(24, 255, 190, 1, 1500):
+        p.from_gcs(data)
+    for data in _packets(25, 1, 1, 255, 1500):
+        p.from_autopilot(data)
+    for _ in range(500):
+        params = [float(rng.choice(_FLOATS)) for _ in range(7)]
+        command = int(rng.choice([ML.MAV_CMD_DO_DIGICAM_CONTROL, ML.MAV_CMD_REQUEST_MESSAGE,
+                                  int(rng.integers(0, 65536))]))
+        p.from_gcs(ML.MAVLink_command_long_message(1, CAMERA_COMPID, command, 0,
+                                                   *params).pack(codec))
+    p.outgoing()
+    assert time.monotonic() - t0 < 60.0
+    # still works: it forwards and heartbeats after the autopilot's heartbeat
+    hb = new_codec(1, 1)
+    p.from_autopilot(hb.heartbeat_encode(2, 3, 0, 4, 3, 3).pack(hb))
+    to_gcs, _ = p.outgoing()
+    assert len(to_gcs) == 2
