@@ -78,11 +78,14 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
         prepare(runtime)
     for k, link in enumerate(links):
         runtime.add_link(k, link.name, datagram=link.datagram)
+    fs_timeout = mission.planner.gcs_timeout_s
     if speedup > 1:
         # the vehicles' GCS failsafe counts in their time: keep a scheduling hiccup of the
         # planner (1 s of wall time, as for the heartbeat timeout above) from tripping it
+        fs_timeout = max(fs_timeout or 5.0, 1.0 * speedup)
+    if fs_timeout is not None:
         for v in runtime.vehicles.values():
-            v.gcs_timeout_s = max(5.0, 1.0 * speedup)
+            v.gcs_timeout_s = fs_timeout
     stop = {"signal": None}
 
     def on_signal(signum, frame):

@@ -94,6 +94,10 @@ def resume(runtime: Runtime, tl: Timeline) -> int:
             search.batch = max(search.batch, batch[0].batch + 1)
     finally:
         search.out = out
+    # the positions logged before the kill: the whole mission's flight figures, not the
+    # resumed part's alone (the gap between is the straight line the log shows)
+    for sysid, pts in tl.tracks.items():
+        runtime.tracks[sysid] = list(pts) + runtime.tracks.get(sysid, [])
     live = [s.step for s in search.slots.values() if s.active and not s.done]
     search.round_step = min(live) if live else search.round_step
     search.round_started = None

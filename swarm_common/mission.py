@@ -343,6 +343,11 @@ class Planner:
     gcs_failsafe: bool = _f(True, "before arming, read FS_GCS_ENABLE and set it to 1 (RTL) "
                             "when it is 0 (ArduCopter's default), so a ground station that "
                             "dies leaves every vehicle flying home")
+    gcs_timeout_s: float | None = _f(
+        None, "with gcs_failsafe: raise each vehicle's FS_GCS_TIMEOUT to at least this many "
+        "seconds (ArduCopter's range 2 .. 120), the time a planner may be down and restarted "
+        "with --resume before the vehicles fly home; default: the vehicle's own (5 s), "
+        "raised to one wall second when sped up", _between(2, 120))
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -57,8 +57,13 @@ __all__ = ["COPTER_MODES", "SEQUENCE", "State", "VehicleLink"]
 ML = mavlink()
 
 COPTER_MODES = {0: "STABILIZE", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL",
-                9: "LAND", 16: "POSHOLD", 17: "BRAKE"}
+                9: "LAND", 16: "POSHOLD", 17: "BRAKE", 21: "SMART_RTL"}
 GUIDED, LOITER, RTL, LAND = 4, 5, 6, 9
+# what ArduCopter's GCS failsafe switches a flying vehicle to (FS_GCS_ENABLE 1, 3-5, 7): RTL,
+# SMART_RTL, LAND, BRAKE; found in one of them at a resume, the vehicle was sent there by
+# the failsafe of the planner that died, not by another hand (AUTO, FS_GCS_ENABLE 6's
+# DO_LAND_START, runs a mission someone uploaded: taken as another hand's)
+FAILSAFE_MODES = {RTL, 21, LAND, 17}
 POSITION_ONLY = 0x0DF8  # type_mask: use x, y, z only (ArduPilot: "Use Position")
 MESSAGE_RATES_HZ = {  # what the planner asks every vehicle for
     ML.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 2.0,
@@ -385,6 +390,9 @@ class VehicleLink:
         if self.state is State.FAILSAFE:
             self._drive_failsafe()
         if step.done(self):
+            if self.resume and not self.resume_done and self.state is State.CONNECTING \
+                    and self.armed and self.custom_mode != GUIDED and not self._resumed_from():
+                return
             if self.resume_done and self.state is State.CONNECTING:
                 self.end_search()
             elif self.resume and self.state is State.GUIDED and self.armed and self.airborne:
@@ -396,6 +404,24 @@ class VehicleLink:
         limit = step.timeout(self)
         if limit is not None and now - self.entered_at > limit:
             self._fail(f"no {step.what} after {limit:.0f} s")
+
+    def _resumed_from(self) -> bool:
+        """A resumed planner finds this vehicle armed in another mode than GUIDED. The GCS
+        failsafe's mode (the planner was down longer than FS_GCS_TIMEOUT; ArduCopter stays
+        in it until a mode is chosen): True, it is switched back to GUIDED and goes on from
+        where it is. Any other mode is another hand's: out of the search (False)."""
+        mode = self.mode_name
+        if self.custom_mode in FAILSAFE_MODES:
+            self.log(f"UAV {self.sysid}: found in {mode} (the GCS failsafe, the planner having "
+                     "been down longer than FS_GCS_TIMEOUT); back to GUIDED, on from where it "
+                     "is")
+            return True
+        self.log(f"UAV {self.sysid}: TAKEN OVER in {self.state.value}: found in {mode} at the "
+                 "resume, not this planner's nor its GCS failsafe's mode; out of the search, no "
+                 "longer commanded")
+        self.taken_over = f"found in {mode} at the resume"
+        self._enter(State.TAKEN_OVER)
+        return False
 
     def _drive_command(self, step: Step) -> None:
         p = self.pending
