@@ -573,7 +573,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="SITL's clock speed-up (default 10; three SITL keep up to ~20x on 2 cores)")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--drop", type=float, default=0.0, metavar="F",
-                   help="the payloads lose this fraction of scans (to test the planner)")
+                   help="the payloads lose this fraction of their scan report datagrams, "
+                        "resends too (to test the planner)")
     p.add_argument("--keep", metavar="DIR",
                    help="keep SITL's and the payloads' files and logs in DIR")
     p.add_argument("--tlog")

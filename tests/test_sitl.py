@@ -155,9 +155,9 @@ def test_sigkill_of_the_planner_sends_every_sitl_copter_home():
 
 
 def test_payloads_that_drop_scans_neither_stall_nor_crash_the_planner(tmp_path):
-    """The payloads lose 70 % of their scans (triggered ones too): the planner asks again a
-    bounded number of times (once, here), decides without the scan when none comes, and the
-    mission ends with every copter home and disarmed."""
+    """The payloads lose 70 % of their scan report datagrams (resends and triggered shots
+    too): the planner asks again a bounded number of times (once, here), decides without
+    the scan when none comes, and the mission ends with every copter home and disarmed."""
     import dataclasses
 
     from swarm_common.mission import dump_mission, load_mission
