@@ -136,3 +136,20 @@ def test_a_key_from_setup_signing_signs_from_a_minute_past_its_timestamp(small_m
     fleet.step(EPOCH + 4.0)
     stamps = [int.from_bytes(p[-12:-6], "little") for p in v.outgoing() if p[2] & 1]
     assert stamps and initial + 60 * 100_000 <= min(stamps) < initial + 61 * 100_000
+
+
+def test_the_vehicle_signs_no_further_behind_than_what_it_accepted(small_mission):
+    """MAVLink's rule (and ArduPilot's): the timestamp sent next is the larger of the local
+    one and the last accepted incoming one, so a ground station whose clock runs ahead
+    never sees the vehicle's stream fall more than a minute behind its own."""
+    from vehicle_sim.fleet import Fleet
+
+    fleet = Fleet(small_mission, seed=1, start_time=EPOCH, signing_key=KEY)
+    v = fleet.vehicles[1]
+    fleet.step(EPOCH + 2.0)
+    v.outgoing()
+    ahead = _signed_codec(255, KEY, EPOCH + 3600.0)  # an hour ahead of the vehicle
+    v.receive(ahead.heartbeat_encode(6, 8, 0, 0, 4, 3).pack(ahead), EPOCH + 2.0)
+    fleet.step(EPOCH + 3.0)
+    stamps = [int.from_bytes(p[-12:-6], "little") for p in v.outgoing() if p[2] & 1]
+    assert stamps and min(stamps) >= signing.timestamp_of(EPOCH + 3600.0)

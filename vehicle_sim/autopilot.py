@@ -398,6 +398,11 @@ class SimVehicle(MissionHandlers, MavlinkHandlers):
         if msg is not None and self._alive:
             if self.signing_key is not None:
                 signing.touch(self.codec, self.boot_time + self._t)
+                # never behind a timestamp it accepted (each link's parser keeps the latest):
+                # MAVLink's rule, and ArduPilot's, whose channel signs with what it receives
+                for parser in self._parsers.values():
+                    if parser.signing.timestamp > self.codec.signing.timestamp:
+                        self.codec.signing.timestamp = parser.signing.timestamp
             self._out.append(msg.pack(self.codec))
             self.codec.seq = (self.codec.seq + 1) % 256
 
