@@ -238,3 +238,13 @@ def test_bad_configuration_is_refused(small_mission):
         Payload(small_mission.without_truth(), 1)
     with pytest.raises(MissionError, match="drop"):
         Payload(small_mission, 1, drop=2.0)
+
+
+def test_a_bad_key_file_is_refused_before_any_link_opens(tmp_path, capsys):
+    from vehicle_sim.payload_link import main
+
+    empty = tmp_path / "empty.key"
+    empty.write_text("\n")
+    assert main(["missions/small.yaml", "--sysid", "1", "--autopilot", "tcp:127.0.0.1:9",
+                 "--gcs", "udpout:127.0.0.1:9", "--signing-key", str(empty)]) == 2
+    assert "empty.key: the signing key file is empty" in capsys.readouterr().err
