@@ -32,6 +32,9 @@ from swarm_common.mission import Mission, Truth
 
 __all__ = ["LiveResult", "run_live"]
 
+FS_GCS_WALL_S = 3.0  # wall seconds of GCS silence before the failsafe, when sped up
+FS_GCS_MAX_S = 120.0  # ArduCopter's largest FS_GCS_TIMEOUT
+
 _LOG = logging.getLogger("gcs_planner")
 
 
@@ -81,8 +84,10 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
     fs_timeout = mission.planner.gcs_timeout_s
     if speedup > 1:
         # the vehicles' GCS failsafe counts in their time: keep a scheduling hiccup of the
-        # planner (1 s of wall time, as for the heartbeat timeout above) from tripping it
-        fs_timeout = max(fs_timeout or 5.0, 1.0 * speedup)
+        # planner from tripping it. One wall second was seen to trip at 40x on a machine
+        # loaded to load average 6 (the demo went home), so three, up to ArduCopter's
+        # largest FS_GCS_TIMEOUT (120 s)
+        fs_timeout = max(fs_timeout or 5.0, min(FS_GCS_WALL_S * speedup, FS_GCS_MAX_S))
     if fs_timeout is not None:
         for v in runtime.vehicles.values():
             v.gcs_timeout_s = fs_timeout

@@ -347,7 +347,7 @@ class Planner:
         None, "with gcs_failsafe: raise each vehicle's FS_GCS_TIMEOUT to at least this many "
         "seconds (ArduCopter's range 2 .. 120), the time a planner may be down and restarted "
         "with --resume before the vehicles fly home; default: the vehicle's own (5 s), "
-        "raised to one wall second when sped up", _between(2, 120))
+        "raised to three wall seconds when sped up", _between(2, 120))
 
 
 @dataclass(frozen=True, kw_only=True)
