@@ -100,6 +100,7 @@ class Runtime:
         self.setup_signing = setup_signing and signing_key is not None
         self.signed: set[int] = set()  # vehicles heard signing with our key
         self._provisioned_at: dict[int, float] = {}
+        self._provision_where: dict[int, tuple[int, object]] = {}  # first heard, per sysid
         if mission.truth is not None:
             mission = mission.without_truth()  # the planner never sees the ground truth
         self.mission = mission
@@ -210,6 +211,16 @@ class Runtime:
             return True
         link = self.links[link_id]
         if self.setup_signing and src not in self.signed:
+            # the key goes only where this system id was first heard: a second claimant
+            # (another address or link) never gets it. Provision over a link you trust.
+            where = self._provision_where.setdefault(src, (link_id, source))
+            if where != (link_id, source):
+                link.refused += 1
+                self._tell_once(("provision", src, link_id, source),
+                                f"UAV {src}: unsigned packets from a second source on link "
+                                f"{link.name}{f' from {source}' if source else ''} while it "
+                                "is given the key; that source gets no key")
+                return False
             last = self._provisioned_at.get(src)
             if last is None or self.now - last >= 1.0:
                 self._provisioned_at[src] = self.now

@@ -153,3 +153,30 @@ def test_the_vehicle_signs_no_further_behind_than_what_it_accepted(small_mission
     fleet.step(EPOCH + 3.0)
     stamps = [int.from_bytes(p[-12:-6], "little") for p in v.outgoing() if p[2] & 1]
     assert stamps and min(stamps) >= signing.timestamp_of(EPOCH + 3600.0)
+
+
+def test_the_key_goes_only_where_a_system_id_was_first_heard(small_mission):
+    """--setup-signing: a second source claiming UAV 1 (a forger on the same link) gets no
+    SETUP_SIGNING, and is reported; the first one keeps getting it until it signs."""
+    lines: list[str] = []
+    rt = Runtime(small_mission, 1, log=lines.append, signing_key=KEY, setup_signing=True)
+    rt.add_link(0, "radio", datagram=True)
+    codec = new_codec(1, 1)
+    hb = codec.heartbeat_encode(ML.MAV_TYPE_QUADROTOR, ML.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 4,
+                                3, 3).pack(codec)
+    vehicle, forger = ("127.0.0.1", 5001), ("127.0.0.1", 6666)
+
+    def setups():
+        out = rt.outgoing_addressed()
+        return [dest for _, data, dest in out
+                if any(m.get_type() == "SETUP_SIGNING"
+                       for m in new_codec(9, 9).parse_buffer(data) or [])]
+
+    rt.receive(0, hb, 1.0, vehicle)
+    assert setups() == [vehicle]
+    for k in range(3):
+        rt.receive(0, hb, 2.0 + k, forger)
+    assert setups() == []
+    rt.receive(0, hb, 6.0, vehicle)
+    assert setups() == [vehicle]
+    assert any("second source" in line and "gets no key" in line for line in lines)
