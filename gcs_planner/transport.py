@@ -24,6 +24,7 @@ import socket
 import numpy as np
 
 from swarm_common import SwarmError
+from swarm_common.links import read_pending
 
 __all__ = ["LinkError", "LoopbackEnd", "MavutilLink", "loopback_pair", "open_link"]
 
@@ -85,16 +86,7 @@ class MavutilLink:
         return out
 
     def recv(self, limit: int = 256) -> list[bytes]:
-        out = []
-        for _ in range(limit):
-            try:
-                data = self.conn.recv()
-            except OSError:
-                break
-            if not data:
-                break
-            out.append(bytes(data) if not isinstance(data, str) else data.encode("latin-1"))
-        return out
+        return read_pending(self.conn, limit)
 
     def send(self, data: bytes, dest: object = None) -> None:
         """Send; on a UDP listening link only to `dest` (nowhere without one)."""

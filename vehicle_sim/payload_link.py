@@ -21,6 +21,7 @@ import time
 from collections.abc import Sequence
 
 from swarm_common import SwarmError
+from swarm_common.links import read_pending
 from swarm_common.mission import load_mission
 
 __all__ = ["main"]
@@ -52,16 +53,7 @@ class _Conn:
         return fd if isinstance(fd, int) and fd >= 0 else None
 
     def recv(self) -> list[bytes]:
-        out = []
-        for _ in range(256):
-            try:
-                data = self.conn.recv()
-            except OSError:
-                break
-            if not data:
-                break
-            out.append(bytes(data) if not isinstance(data, str) else data.encode("latin-1"))
-        return out
+        return read_pending(self.conn)
 
     def send(self, data: bytes) -> None:
         try:
