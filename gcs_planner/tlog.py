@@ -13,7 +13,7 @@ generated dialect) and its timestamp, and hands back only the records of the mes
 asked for, still as raw frames: decoding them is pymavlink's (`MAVLink.decode`). A record
 that fails is damage: the scanner looks for the next good record with `mmap.find` on the
 two start-of-frame bytes, so a run of zeros (no such byte) is crossed at memory speed. Its
-records are pymavlink `mavlogfile`'s, record for record (tests/test_tlog.py): a frame of an
+records are pymavlink `mavlogfile`'s, record for record (tests/test_replay.py): a frame of an
 unknown message id is taken without a CRC check, as pymavlink does.
 """
 
