@@ -39,6 +39,10 @@ How it works, per decision (after the scans of the step are in, as for the paper
 4. **Frontier.** When no path within the horizon finds `goal_gain` of value, the UAV heads
    for the nearest valuable cell outside a threat (its own strip first, then any), along the
    shortest 8-connected route clear of known threats, until a path finds value again.
+5. **A way out.** The zig-zag and the frontier route steer, they do not look ahead: they
+   take only moves after which some turn-limited path stays on the grid and clear of known
+   threats for three moves (`_open_moves`), so they never lead the UAV into a corner it
+   could leave only by turning beyond the limit.
 
 All of it is pure numpy; ties are broken by the agent's own seeded generator.
 """
@@ -164,6 +168,7 @@ class SweepAgent(Agent):
         self._l_prior = math.log(params.target_density / (1.0 - params.target_density))
         self._blocked: np.ndarray | None = None
         self._blocked_for = -1
+        self._step = 0
         self._route_goal: Cell | None = None
         self._route: np.ndarray | None = None
         self._route_key: tuple | None = None
@@ -328,17 +333,21 @@ class SweepAgent(Agent):
 
     # ------------------------------------------------------------------ deciding
     def _choose(self, step: int, dirs: list[int], moves: np.ndarray) -> tuple[Rule, int]:
+        self._step = step
         guide = self._guide_point()
         self._helping = guide is None and self._strip_done()
+        safe = self._open_moves(dirs)
         if guide is not None:  # a zig-zag pass: towards its next waypoint
             if self._line_clear(self.cell, guide):
-                return Rule.HEURISTIC, deterministic_choice(
-                    np.array([guide[0] - self.cell[0], guide[1] - self.cell[1]], float), moves)
+                k = deterministic_choice(
+                    np.array([guide[0] - self.cell[0], guide[1] - self.cell[1]], float),
+                    moves[safe])
+                return Rule.HEURISTIC, safe[k]
             route = self._route_from(guide)  # a known threat in the way: around it
             if np.isfinite(route[self.cell]):
-                pick = self._downhill(route, dirs)
+                pick = self._downhill(route, [dirs[n] for n in safe])
                 if pick is not None:
-                    return Rule.HEURISTIC, pick
+                    return Rule.HEURISTIC, safe[pick]
             self._guide.pop(0)  # a waypoint cut off by threats is left out
         paths = self._paths
         cover, target, blocked = self._window(step)
@@ -355,10 +364,24 @@ class SweepAgent(Agent):
         if top >= threshold:
             self._route_goal = None
             return Rule.HEURISTIC, self._pick_best(best)
-        pick = self._towards_goal(step, dirs)
+        pick = self._towards_goal(step, [dirs[n] for n in safe])
         if pick is None:
             return Rule.HEURISTIC, self._pick_best(best)
-        return Rule.ESCAPE, pick
+        return Rule.ESCAPE, safe[pick]
+
+    def _open_moves(self, dirs: list[int]) -> list[int]:
+        """The admissible moves (indices into dirs) after which some turn-limited path stays
+        clear of known threats and on the grid for three moves (all of them, if none
+        does): a move into a corner is one the UAV can only leave by turning beyond the
+        limit."""
+        paths = self._paths
+        _, _, blocked = self._window(self._step)
+        sel = np.flatnonzero(np.isin(paths.first, dirs))
+        run = np.cumprod(~blocked[paths.at[sel]], axis=1).sum(axis=1)
+        need = min(3, paths.h)
+        first = paths.first[sel]
+        safe = [n for n, d in enumerate(dirs) if np.any(run[first == d] >= need)]
+        return safe or list(range(len(dirs)))
 
     @staticmethod
     def _best_by_first(gain: np.ndarray, first: np.ndarray, dirs: list[int]) -> np.ndarray:

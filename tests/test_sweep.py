@@ -135,3 +135,22 @@ def test_a_zig_zag_leg_blocked_by_a_threat_goes_around_it():
     # (3 turns beyond the limit when heading straight for each waypoint)
     assert s["turns_beyond_limit"] == 0
     assert s["coverage"] > 0.4
+
+
+def test_a_move_into_a_corner_is_left_out_while_another_keeps_a_way_out(paper_mission):
+    """Facing the grid's north edge one row short of it, straight on leaves no turn-limited
+    way on (every next move is off the grid): only the diagonals are open moves."""
+    config = AgentConfig.from_mission(paper_mission)
+    launches = {u.sysid: u.cell for u in paper_mission.uavs}
+    agent = SweepAgent(config, 1, (5, 98), 0.0, agent_rng(1, 1), launches=launches,
+                       params=paper_mission.sweep)
+    dirs = [0, 1, 7]  # N, NE, NW
+    assert agent._open_moves(dirs) == [1, 2]
+    agent.cell = (5, 50)  # in the open every move is
+    assert agent._open_moves(dirs) == [0, 1, 2]
+
+
+def test_no_turn_beyond_the_limit_on_the_paper_map_where_one_happened(paper_mission):
+    """Seed 3 turned once beyond 45 degrees before the pass and goal routes kept to open
+    moves; 20 seeds now turn none (benchmarks/RESULTS.md)."""
+    assert simulate(paper_mission, 3).summary["turns_beyond_limit"] == 0
