@@ -439,6 +439,11 @@ def _mission_args(p: argparse.ArgumentParser, *, seed_help: str = "run seed") ->
     p.add_argument("--steps", type=int, help="decision steps (default: the mission's)")
 
 
+def _signing_args(p: argparse.ArgumentParser, key_help: str, setup_help: str) -> None:
+    p.add_argument("--signing-key", metavar="FILE", help=key_help)
+    p.add_argument("--setup-signing", action="store_true", help=setup_help)
+
+
 def _view_args(p: argparse.ArgumentParser, replay: bool = False) -> None:
     p.add_argument("--view", metavar="[HOST:]PORT",
                    help="serve a live view of the search in the browser at http://HOST:PORT/ "
@@ -513,12 +518,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "simulator); 1 for real vehicles")
     p.add_argument("--on-interrupt", choices=("RTL", "LOITER"),
                    help="safe mode on Ctrl-C (default: the mission's planner.interrupt_action)")
-    p.add_argument("--signing-key", metavar="FILE",
-                   help="MAVLink 2 signing with the key in FILE (64 hex digits, or a "
-                        "passphrase hashed with SHA-256 as MAVProxy does): every packet is "
-                        "signed, unsigned or badly signed ones are dropped and counted")
-    p.add_argument("--setup-signing", action="store_true",
-                   help="first give each vehicle the key with SETUP_SIGNING")
+    _signing_args(p, "MAVLink 2 signing with the key in FILE (64 hex digits, or a passphrase "
+                     "hashed with SHA-256 as MAVProxy does): every packet is signed, unsigned "
+                     "or badly signed ones are dropped and counted",
+                  "first give each vehicle the key with SETUP_SIGNING")
     p.add_argument("--resume", metavar="LOG",
                    help="go on from where this run's tlog stops: agents rebuilt from it, the "
                         "vehicles taken where they are, the log appended to")
@@ -580,12 +583,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tlog")
     p.add_argument("--json")
     p.add_argument("--plot")
-    p.add_argument("--signing-key", metavar="FILE",
-                   help="fly signed (MAVLink 2): the planner first gives each SITL and its "
-                        "payload the key in FILE with SETUP_SIGNING, then signs everything "
-                        "and drops what is not signed")
-    p.add_argument("--setup-signing", action="store_true",
-                   help="implied by --signing-key (SITL starts wiped, with no key)")
+    _signing_args(p, "fly signed (MAVLink 2): the planner first gives each SITL and its "
+                     "payload the key in FILE with SETUP_SIGNING, then signs everything and "
+                     "drops what is not signed",
+                  "implied by --signing-key (SITL starts wiped, with no key)")
     p.set_defaults(func=cmd_sitl)
 
     p = sub.add_parser(

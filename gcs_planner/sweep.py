@@ -168,7 +168,6 @@ class SweepAgent(Agent):
         self._l_prior = math.log(params.target_density / (1.0 - params.target_density))
         self._blocked: np.ndarray | None = None
         self._blocked_for = -1
-        self._step = 0
         self._route_goal: Cell | None = None
         self._route: np.ndarray | None = None
         self._route_key: tuple | None = None
@@ -333,10 +332,10 @@ class SweepAgent(Agent):
 
     # ------------------------------------------------------------------ deciding
     def _choose(self, step: int, dirs: list[int], moves: np.ndarray) -> tuple[Rule, int]:
-        self._step = step
         guide = self._guide_point()
         self._helping = guide is None and self._strip_done()
-        safe = self._open_moves(dirs)
+        cover, target, blocked = self._window(step)  # once a step: steering and look-ahead
+        safe = self._open_moves(dirs, blocked)
         if guide is not None:  # a zig-zag pass: towards its next waypoint
             if self._line_clear(self.cell, guide):
                 k = deterministic_choice(
@@ -350,7 +349,6 @@ class SweepAgent(Agent):
                     return Rule.HEURISTIC, safe[pick]
             self._guide.pop(0)  # a waypoint cut off by threats is left out
         paths = self._paths
-        cover, target, blocked = self._window(step)
         sel = np.flatnonzero(np.isin(paths.first, dirs))
         ok = np.cumprod(~blocked[paths.at[sel]], axis=1).astype(bool)  # (P, h)
         first = paths.first[sel]
@@ -369,13 +367,12 @@ class SweepAgent(Agent):
             return Rule.HEURISTIC, self._pick_best(best)
         return Rule.ESCAPE, safe[pick]
 
-    def _open_moves(self, dirs: list[int]) -> list[int]:
+    def _open_moves(self, dirs: list[int], blocked: np.ndarray) -> list[int]:
         """The admissible moves (indices into dirs) after which some turn-limited path stays
         clear of known threats and on the grid for three moves (all of them, if none
         does): a move into a corner is one the UAV can only leave by turning beyond the
         limit."""
         paths = self._paths
-        _, _, blocked = self._window(self._step)
         sel = np.flatnonzero(np.isin(paths.first, dirs))
         run = np.cumprod(~blocked[paths.at[sel]], axis=1).sum(axis=1)
         need = min(3, paths.h)

@@ -145,9 +145,9 @@ def test_a_move_into_a_corner_is_left_out_while_another_keeps_a_way_out(paper_mi
     agent = SweepAgent(config, 1, (5, 98), 0.0, agent_rng(1, 1), launches=launches,
                        params=paper_mission.sweep)
     dirs = [0, 1, 7]  # N, NE, NW
-    assert agent._open_moves(dirs) == [1, 2]
+    assert agent._open_moves(dirs, agent._window(0)[2]) == [1, 2]
     agent.cell = (5, 50)  # in the open every move is
-    assert agent._open_moves(dirs) == [0, 1, 2]
+    assert agent._open_moves(dirs, agent._window(0)[2]) == [0, 1, 2]
 
 
 def test_no_turn_beyond_the_limit_on_the_paper_map_where_one_happened(paper_mission):

@@ -201,15 +201,24 @@ class MissionHandlers:
             return _m.MAV_MISSION_INVALID_PARAM7
         return _m.MAV_MISSION_ACCEPTED
 
-    # ------------------------------------------------------------------ upload
-    def _on_mission_count(self, msg: Any) -> None:
+    def _asked(self, msg: Any) -> tuple[tuple[int, int], int] | None:
+        """(sender, mission type) of a request to this vehicle about a list it keeps; None
+        for one to someone else, or about a type it does not keep (answered UNSUPPORTED)."""
         if not self._for_me(msg):
-            return
+            return None
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         mtype = int(getattr(msg, "mission_type", 0))
         if mtype not in self.stored:
             self._mission_ack(src, _m.MAV_MISSION_UNSUPPORTED, mtype)
+            return None
+        return src, mtype
+
+    # ------------------------------------------------------------------ upload
+    def _on_mission_count(self, msg: Any) -> None:
+        asked = self._asked(msg)
+        if asked is None:
             return
+        src, mtype = asked
         if msg.count > MAX_ITEMS[mtype] + (1 if mtype == MISSION else 0):
             self._mission_ack(src, _m.MAV_MISSION_NO_SPACE, mtype)
             return
@@ -273,23 +282,17 @@ class MissionHandlers:
 
     # ------------------------------------------------------------------ download, clear
     def _on_mission_request_list(self, msg: Any) -> None:
-        if not self._for_me(msg):
+        asked = self._asked(msg)
+        if asked is None:
             return
-        src = (msg.get_srcSystem(), msg.get_srcComponent())
-        mtype = int(getattr(msg, "mission_type", 0))
-        if mtype not in self.stored:
-            self._mission_ack(src, _m.MAV_MISSION_UNSUPPORTED, mtype)
-            return
+        src, mtype = asked
         self._send(self.codec.mission_count_encode(src[0], src[1], self._count(mtype), mtype))
 
     def _on_mission_request(self, msg: Any, is_int: bool) -> None:
-        if not self._for_me(msg):
+        asked = self._asked(msg)
+        if asked is None:
             return
-        src = (msg.get_srcSystem(), msg.get_srcComponent())
-        mtype = int(getattr(msg, "mission_type", 0))
-        if mtype not in self.stored:
-            self._mission_ack(src, _m.MAV_MISSION_UNSUPPORTED, mtype)
-            return
+        src, mtype = asked
         if not 0 <= msg.seq < self._count(mtype):
             self._mission_ack(src, _m.MAV_MISSION_INVALID_SEQUENCE, mtype)
             return
