@@ -27,6 +27,16 @@ How it works, per decision (after the scans of the step are in, as for the paper
    `outside_weight` of the value, so neighbours do not sweep the same ground. When a UAV
    drops out of the roster its strip is split between its nearest surviving strip
    neighbours, at the point that gives each half its unsearched cells (re-division).
+   **Groups.** The first pass zig-zags between the strip's edges (see `_plan_pass`): a
+   diagonal leg sweeps a band one diagonal swath wide (`diagonal_swath`, 9 cells a row for
+   R = 3 cells), and side by side, in phase, the zig-zags of strips one slack wider than
+   that (10 cells on the paper's map) leave a thin diagonal hole between every two strips,
+   which a later pass can fill only a cell or two a step. So the strips are taken in
+   groups (`lane_group`, automatically about half a swath of slack per group: 5 strips
+   on the paper's map) whose lanes close up to one swath apart, towards the group's first
+   strip; each group's slack is then one gap, as wide as the group is long, that a later
+   pass fills several cells a step. A strip changed by a re-division is swept between its
+   own edges.
 3. **Look-ahead.** Every turn-limited path of `horizon` moves is scored by the value of the
    cells its footprints see, discounted by `discount` per step (a cell's coverage counts at
    its first look along the path, its target value at every look); a path is scored only
@@ -61,7 +71,7 @@ from gcs_planner.acoapf.equations import DIRECTIONS, candidate_directions, deter
 from swarm_common.grid import Cell, footprint_offsets
 from swarm_common.mission import Sweep
 
-__all__ = ["SweepAgent", "split_strips"]
+__all__ = ["SweepAgent", "diagonal_swath", "lane_groups", "split_strips"]
 
 _MAX_PATHS = 800  # per first move; the horizon is shortened for wide turn limits
 
@@ -106,6 +116,37 @@ def _paths(h: int, theta_max: float, fp_radius: float, cell_size: float,
             first_look[t, p, new] = w
             seen[idx] = True
     return _Paths(h=h, half=half, first=first, at=at, first_look=first_look, look=look)
+
+
+@lru_cache(maxsize=16)
+def diagonal_swath(fp_radius: float, cell_size: float) -> int:
+    """Cells of one row (or column) that the footprint covers along a diagonal path: the
+    width of the band a zig-zag leg sweeps (9 cells for R = 3 cells, against 7 straight)."""
+    fi, fj = footprint_offsets(fp_radius, cell_size)
+    r = int(np.abs(fi).max()) if fi.size else 0
+    covered = {int(t + a) for t in range(-r, r + 1)
+               for a, b in zip(fi, fj, strict=True) if t + b == 0}
+    return max(len(covered), 1)
+
+
+def lane_groups(n: int, strip_width: float, swath: int, group: int) -> list[int]:
+    """Per strip in launch order: how many lines its zig-zag's lanes move towards its
+    group's first strip (towards lower lines).
+
+    Side by side, zig-zags in phase leave `strip_width - swath` lines of every row unseen
+    between each strip and the next (one line a row on the paper's map): thin diagonal
+    holes that a later pass fills at a line a step. Within a group of `group` strips the
+    lanes close up to one swath apart, so the group's slack is one gap between groups,
+    `group` lines wide, that a later pass fills `group` lines a step. `group` 0 picks the
+    groups whose gap is about half a swath: ceil(swath / (2 slack)) strips when the slack
+    is positive and under half a swath, otherwise no groups (a strip wider than that is
+    not covered by one pass anyway)."""
+    slack = strip_width - swath
+    if group == 0:
+        group = math.ceil(swath / (2.0 * slack)) if 0 < slack < swath / 2.0 else 1
+    if group <= 1 or slack <= 0:
+        return [0] * n
+    return [math.floor(slack * (k % group) + 0.5) for k in range(n)]
 
 
 def split_strips(strips: dict[int, tuple[int, int]], order: Sequence[int], gone: int,
@@ -162,6 +203,11 @@ class SweepAgent(Agent):
         n = len(self._order)
         self._strips = {s: (int(round(k * lines / n)), int(round((k + 1) * lines / n)))
                         for k, s in enumerate(self._order)}
+        self._strips0 = dict(self._strips)
+        shifts = lane_groups(n, lines / n, diagonal_swath(config.sensor_radius,
+                                                          config.cell_size),
+                             params.lane_group)
+        self._lane_shift = shifts[self._order.index(sysid)]
         self._region_w: np.ndarray | None = None
         self._helping = False
         self._helping_w = np.ones((config.cols, config.rows), dtype=np.float32)
@@ -263,6 +309,10 @@ class SweepAgent(Agent):
         a, b = lo + m, hi - 1 - m
         if a >= b:
             a = b = (lo + hi - 1) // 2
+        if self._strips[self.sysid] == self._strips0[self.sysid]:  # a group's own strips
+            last = (self.config.cols if self._axis == 0 else self.config.rows) - 1
+            a = min(max(a - self._lane_shift, 0), last)
+            b = min(max(b - self._lane_shift, 0), last)
         return a, b
 
     def _plan_pass(self) -> None:
@@ -357,6 +407,7 @@ class SweepAgent(Agent):
             g = paths.first_look[t][sel] @ cover + paths.look[t][sel] @ target
             gain += np.where(ok[:, t], g, 0.0)
         best = self._best_by_first(gain, first, dirs)
+        best[[n for n in range(len(dirs)) if n not in safe]] = -np.inf  # no corners
         top = float(best.max())
         threshold = self.sweep.goal_gain * (2.0 if self._route_goal is not None else 1.0)
         if top >= threshold:

@@ -301,6 +301,12 @@ class Sweep:
     lane_margin: int = _f(0, "cells between the strip's edges and the two lanes its "
                           "zig-zag bounces between (0: on the edges; measured best on the "
                           "paper's map against 1 and 2)", _ge(0))
+    lane_group: int = _f(0, "strips per group whose zig-zags fly one diagonal swath apart, "
+                         "so that the strips' slack (strip width less the swath) makes one "
+                         "wide gap per group, quick to fill later, instead of a thin one per "
+                         "strip; 0: automatic (groups whose gaps are about half a swath "
+                         "wide, when the slack is under half a swath), 1: no groups",
+                         _ge(0))
     guided_passes: int = _f(1, "zig-zag passes along the strip before the UAV goes where "
                             "the value of looks is (gaps, suspicious cells)", _ge(0))
     lane_reach: int = _f(1, "a waypoint counts as reached this many cells from its lane",

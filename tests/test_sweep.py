@@ -9,7 +9,7 @@ import pytest
 
 from gcs_planner.acoapf.agent import AgentConfig, Observation
 from gcs_planner.headless import agent_rng, make_agents, simulate
-from gcs_planner.sweep import SweepAgent, split_strips
+from gcs_planner.sweep import SweepAgent, diagonal_swath, lane_groups, split_strips
 from swarm_common.mission import Sweep
 
 
@@ -45,12 +45,77 @@ def test_strips_follow_the_launch_line_and_are_re_divided_when_a_uav_drops_out(p
 
 
 def test_first_pass_zig_zags_between_the_strip_edges(paper_mission):
-    m = dataclasses.replace(paper_mission, steps=60)
+    m = dataclasses.replace(paper_mission, steps=60,
+                            sweep=dataclasses.replace(paper_mission.sweep, lane_group=1))
     path = simulate(m, 1).record.vehicles[1].path
     xs = [c[0] for c in path[5:60]]
     assert min(xs) <= 1 and max(xs) >= 8  # bounces across its 10-column strip
     assert all(0 <= x < 11 for x in xs)
     assert path[60][1] >= 50  # while climbing the strip about a row per step
+
+
+def test_the_diagonal_swath_and_the_lane_groups_it_gives():
+    assert diagonal_swath(3000.0, 1000.0) == 9  # R = 3 cells: 9 a row on a diagonal
+    assert diagonal_swath(1000.0, 1000.0) == 3
+    # the paper's map: 10-line strips, one line of slack each; groups of 5, lanes one
+    # swath (9 lines) apart within a group, a 5-line gap between groups
+    assert lane_groups(10, 10.0, 9, 0) == [0, 1, 2, 3, 4] * 2
+    lanes = [10 * k - s for k, s in enumerate(lane_groups(10, 10.0, 9, 0))]
+    assert list(np.diff(lanes)) == [9, 9, 9, 9, 14, 9, 9, 9, 9]
+    assert lane_groups(7, 10.0, 9, 0)[5:] == [0, 1]  # a last, smaller group
+    assert lane_groups(4, 10.0, 9, 4) == [0, 1, 2, 3]  # a chosen size
+    assert lane_groups(10, 10.0, 9, 1) == [0] * 10  # no groups
+    assert lane_groups(2, 30.0, 9, 0) == [0, 0]  # a wide strip: slack over half a swath
+    assert lane_groups(2, 5.0, 3, 0) == [0, 0]  # the tiny map's 1-cell sensor, likewise
+    assert lane_groups(3, 8.0, 9, 0) == [0, 0, 0]  # strips narrower than the swath
+
+
+def test_grouped_zig_zags_gather_the_first_pass_holes_between_the_groups(paper_mission):
+    """By step 100 (the end of the first pass) about half the holes away from threats and
+    the map's edges lie in the 5-line gap between the two groups, against a line in every
+    strip without groups."""
+    from swarm_common.grid import footprint_offsets
+
+    def holes(lane_group):
+        m = dataclasses.replace(paper_mission, steps=100, sweep=dataclasses.replace(
+            paper_mission.sweep, lane_group=lane_group))
+        rec = simulate(m, 1).record
+        fi, fj = footprint_offsets(m.sensor.radius, m.grid.cell_size)
+        seen = np.zeros((m.grid.cols, m.grid.rows), dtype=bool)
+        for sc in rec.scans:
+            i, j = fi + sc.cell[0], fj + sc.cell[1]
+            k = (i >= 0) & (i < m.grid.cols) & (j >= 0) & (j < m.grid.rows)
+            seen[i[k], j[k]] = True
+        ii, jj = np.indices(seen.shape)
+        clear = np.ones_like(seen)
+        for t in m.truth.threats:
+            d = np.hypot(ii + 0.5 - t.x / 1000.0, jj + 0.5 - t.y / 1000.0)
+            clear &= d > t.radius / 1000.0 + 4
+        inner = clear & (ii >= 5) & (ii < 95) & (jj >= 5) & (jj < 95)
+        return ~seen & inner, ii
+
+    grouped, ii = holes(0)
+    plain, _ = holes(1)
+    # UAVs 5 and 6 zig-zag 14 lines apart (lanes 36-45 and 50-59): the 5-line hole between
+    # their swaths moves with them across lines 41 to 54
+    gap = (ii >= 40) & (ii < 56)
+    # measured: 469 of 860 holes in those 16 lines grouped, 178 of 952 without groups
+    assert (grouped & gap).sum() > 0.45 * grouped.sum()
+    assert (plain & gap).sum() < 0.25 * plain.sum()
+
+
+def test_a_re_divided_strip_is_swept_between_its_own_edges(paper_mission):
+    agents = _agents(paper_mission)
+    a4, a1 = agents[4], agents[1]
+    assert a4._lanes() == (27, 36) and a1._lanes() == (0, 9)  # towards UAV 1's strip
+    for a in (a4, a1):
+        a.update_roster(50, [s for s in sorted(agents) if s != 5])
+    lo, hi = a4.strip()
+    assert a4._lanes() == (lo, hi - 1)  # its new strip: no group any more
+    assert a1._lanes() == (0, 9)  # UAV 1 keeps its strip and lanes
+    a3 = agents[3]
+    a3.update_roster(50, [s for s in sorted(agents) if s != 5])
+    assert a3._lanes() == (18, 27)  # and UAV 3 its group's
 
 
 def test_a_suspicious_cell_pulls_the_uav_back_until_it_is_decided(paper_mission):

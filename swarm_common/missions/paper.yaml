@@ -93,6 +93,7 @@ sweep:                  # the 'sweep' method (ours); the paper has none of these
   outside_weight: 0.1   # looks outside the UAV's own strip count a tenth
   goal_gain: 2.0        # less value than this in reach: head for the nearest valuable cell
   lane_margin: 0        # the first pass zig-zags between the strip's edges
+  lane_group: 0         # automatic: groups of 5 strips here, see README "Our search method"
   guided_passes: 1      # one zig-zag pass along the strip, then wherever looks are worth most
   lane_reach: 1         # a zig-zag waypoint counts as reached one cell from its lane
 
