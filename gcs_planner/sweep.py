@@ -52,7 +52,9 @@ How it works, per decision (after the scans of the step are in, as for the paper
 5. **A way out.** The zig-zag and the frontier route steer, they do not look ahead: they
    take only moves after which some turn-limited path stays on the grid and clear of known
    threats for three moves (`_open_moves`), so they never lead the UAV into a corner it
-   could leave only by turning beyond the limit.
+   could leave only by turning beyond the limit. The look-ahead's first move is one of
+   those too: a path is scored only up to its first cell off the grid, so a move into a
+   corner can win on the value of its first look alone.
 
 All of it is pure numpy; ties are broken by the agent's own seeded generator.
 """

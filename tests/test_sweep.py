@@ -159,6 +159,9 @@ def test_sweep_parameters_are_validated(tmp_path):
                     "uavs: {count: 2}\nsweep: {horizon: 0}\n")
     with pytest.raises(MissionError, match=r"m.yaml: sweep.horizon: must be in \[1, 8\]"):
         load_mission(path)
+    path.write_text(path.read_text().replace("horizon: 0", "lane_group: -1"))
+    with pytest.raises(MissionError, match=r"m.yaml: sweep.lane_group: must be >= 0"):
+        load_mission(path)
     assert Sweep().horizon == 5
 
 
