@@ -34,9 +34,9 @@ How it works, per decision (after the scans of the step are in, as for the paper
    which a later pass can fill only a cell or two a step. So the strips are taken in
    groups (`lane_group`, automatically about half a swath of slack per group: 5 strips
    on the paper's map) whose lanes close up to one swath apart, towards the group's first
-   strip; each group's slack is then one gap, as wide as the group is long, that a later
-   pass fills several cells a step. A strip changed by a re-division is swept between its
-   own edges.
+   strip; the slack of a group's strips is then one gap between groups (5 cells on the
+   paper's map), which a later pass fills several cells a step. A strip changed by a
+   re-division is swept between its own edges.
 3. **Look-ahead.** Every turn-limited path of `horizon` moves is scored by the value of the
    cells its footprints see, discounted by `discount` per step (a cell's coverage counts at
    its first look along the path, its target value at every look); a path is scored only
@@ -139,10 +139,11 @@ def lane_groups(n: int, strip_width: float, swath: int, group: int) -> list[int]
     between each strip and the next (one line a row on the paper's map): thin diagonal
     holes that a later pass fills at a line a step. Within a group of `group` strips the
     lanes close up to one swath apart, so the group's slack is one gap between groups,
-    `group` lines wide, that a later pass fills `group` lines a step. `group` 0 picks the
-    groups whose gap is about half a swath: ceil(swath / (2 slack)) strips when the slack
-    is positive and under half a swath, otherwise no groups (a strip wider than that is
-    not covered by one pass anyway)."""
+    `group` x slack lines wide, that a later pass fills that many lines a step. `group` 0
+    picks the
+    groups whose gap is about half a swath: ceil(swath / (2 slack)) strips when the
+    slack is positive and under half a swath, otherwise no groups (a strip wider than that
+    is not covered by one pass anyway)."""
     slack = strip_width - swath
     if group == 0:
         group = math.ceil(swath / (2.0 * slack)) if 0 < slack < swath / 2.0 else 1
