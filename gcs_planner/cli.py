@@ -375,20 +375,24 @@ def _serve_replay(args, timeline, mission) -> None:
     spread = _spread(args, mission) if mission is not None else None
     host, port = parse_address(args.view)
     server = ViewServer(host, port, replay=ReplayState(timeline, mission, spread=spread))
-    url = server.start()
-    print(f"view: {url} (Ctrl-C to stop)", file=sys.stderr, flush=True)
 
     def stop(signum, frame):
         raise KeyboardInterrupt
 
-    old = signal.signal(signal.SIGTERM, stop)
+    # both, explicitly, as run and vehicle-sim do (a background job of a script starts with
+    # SIGINT ignored, and Python then leaves it so), and before the address is printed, so
+    # that whoever waits for it can stop the view at once
+    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
+        url = server.start()
+        print(f"view: {url} (Ctrl-C to stop)", file=sys.stderr, flush=True)
         while True:
             time.sleep(0.5)
     except KeyboardInterrupt:
         pass
     finally:
-        signal.signal(signal.SIGTERM, old)
+        for s, handler in old.items():
+            signal.signal(s, handler)
         server.close(timeout=1.0)
 
 

@@ -337,6 +337,27 @@ def test_view_in_a_real_browser(tmp_path):
                 shutil.copy(png, os.environ["VIEW_SHOTS"])
 
 
+def test_replay_view_stops_on_sigint_where_sigint_was_ignored(lockstep_run):
+    """A background job of a non-interactive shell starts with SIGINT ignored (as `cmd &`
+    in a script does); `replay --view` still stops on it, as run, demo and vehicle-sim do."""
+    _, _, _, path = lockstep_run
+    script = 'trap "" INT; exec "$0" -m gcs_planner.cli replay "$1" --view 127.0.0.1:0'
+    proc = subprocess.Popen(["sh", "-c", script, sys.executable, str(path)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            cwd=ROOT)
+    try:
+        line = "-"
+        while line and "view: http" not in line:
+            line = proc.stderr.readline()
+        assert "view: http" in line, proc.stderr.read()
+        assert _stop(proc, timeout=10) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        proc.stderr.close()
+
+
 def test_bad_or_busy_view_address_exits_2(lockstep_run, capsys):
     import socket
 
