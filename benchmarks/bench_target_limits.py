@@ -35,11 +35,9 @@ from swarm_common.mission import load_mission  # noqa: E402
 
 
 def _target_cells(mission) -> np.ndarray:
+    """The cells that hold a target, as the simulated world has them."""
     grid = GridFrame(mission.grid, mission.origin)
-    truth = np.zeros((mission.grid.cols, mission.grid.rows), dtype=bool)
-    for t in mission.truth.targets:
-        truth[grid.cell_of_xy(t.x, t.y)] = True
-    return truth
+    return world_mod.World(grid, mission.sensor, mission.truth, mission.events).has_target
 
 
 @contextlib.contextmanager

@@ -206,7 +206,7 @@ class SweepAgent(Agent):
         n = len(self._order)
         self._strips = {s: (int(round(k * lines / n)), int(round((k + 1) * lines / n)))
                         for k, s in enumerate(self._order)}
-        self._strips0 = dict(self._strips)
+        self._own_strip = self._strips[sysid]  # its group's lanes hold only on it
         shifts = lane_groups(n, lines / n, diagonal_swath(config.sensor_radius,
                                                           config.cell_size),
                              params.lane_group)
@@ -312,7 +312,7 @@ class SweepAgent(Agent):
         a, b = lo + m, hi - 1 - m
         if a >= b:
             a = b = (lo + hi - 1) // 2
-        if self._strips[self.sysid] == self._strips0[self.sysid]:  # a group's own strips
+        if self._strips[self.sysid] == self._own_strip:
             last = (self.config.cols if self._axis == 0 else self.config.rows) - 1
             a = min(max(a - self._lane_shift, 0), last)
             b = min(max(b - self._lane_shift, 0), last)

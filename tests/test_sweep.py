@@ -74,18 +74,16 @@ def test_grouped_zig_zags_gather_the_first_pass_holes_between_the_groups(paper_m
     """By step 100 (the end of the first pass) about half the holes away from threats and
     the map's edges lie in the 5-line gap between the two groups, against a line in every
     strip without groups."""
-    from swarm_common.grid import footprint_offsets
+    from swarm_common.grid import GridFrame
 
     def holes(lane_group):
         m = dataclasses.replace(paper_mission, steps=100, sweep=dataclasses.replace(
             paper_mission.sweep, lane_group=lane_group))
         rec = simulate(m, 1).record
-        fi, fj = footprint_offsets(m.sensor.radius, m.grid.cell_size)
-        seen = np.zeros((m.grid.cols, m.grid.rows), dtype=bool)
+        grid = GridFrame(m.grid, m.origin)
+        seen = np.zeros(grid.shape, dtype=bool)
         for sc in rec.scans:
-            i, j = fi + sc.cell[0], fj + sc.cell[1]
-            k = (i >= 0) & (i < m.grid.cols) & (j >= 0) & (j < m.grid.rows)
-            seen[i[k], j[k]] = True
+            seen[grid.footprint(sc.cell, sc.radius)] = True
         ii, jj = np.indices(seen.shape)
         clear = np.ones_like(seen)
         for t in m.truth.threats:
