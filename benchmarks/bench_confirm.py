@@ -22,7 +22,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from gcs_planner.headless import simulate  # noqa: E402
+from gcs_planner.offline.headless import simulate  # noqa: E402
 from swarm_common.mission import load_mission  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent

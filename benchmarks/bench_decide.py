@@ -23,7 +23,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from gcs_planner.headless import simulate  # noqa: E402
+from gcs_planner.offline.headless import simulate  # noqa: E402
 from swarm_common.mission import load_mission, mission_from_dict, mission_to_dict  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent

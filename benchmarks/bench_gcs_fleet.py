@@ -27,8 +27,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from gcs_planner.live import run_live  # noqa: E402
-from gcs_planner.transport import open_link  # noqa: E402
+from gcs_planner.live.run import run_live  # noqa: E402
+from gcs_planner.live.transport import open_link  # noqa: E402
 from swarm_common.mission import dump_mission, mission_from_dict  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent

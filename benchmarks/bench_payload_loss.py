@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/bench_payload_loss.py [--mission missions/small.yaml]
         [--seeds 5] [--drops 0.1,0.2,0.3]
 
-Each run flies the mission in lockstep (`gcs_planner.lockstep`, no sockets, simulated
+Each run flies the mission in lockstep (`swarm_loopback.lockstep`, no sockets, simulated
 time) with the vehicles as ArduCopters (no sensor of their own) and a search payload each
 (`vehicle_sim.payload`, component 100), as `gcs-planner sitl` flies them. The payloads
 lose the given fraction of their SEARCH_SCAN / SEARCH_THREAT datagrams, resends too; the
@@ -22,8 +22,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from gcs_planner.lockstep import run_lockstep  # noqa: E402
 from swarm_common.mission import load_mission  # noqa: E402
+from swarm_loopback import run_lockstep  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 

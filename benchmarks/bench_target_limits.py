@@ -27,9 +27,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import gcs_planner.headless as headless  # noqa: E402
-import vehicle_sim.world as world_mod  # noqa: E402
-from gcs_planner.sweep import SweepAgent  # noqa: E402
+import gcs_planner.offline.headless as headless  # noqa: E402
+import swarm_common.world as world_mod  # noqa: E402
+from gcs_planner.methods.sweep import SweepAgent  # noqa: E402
 from swarm_common.grid import GridFrame  # noqa: E402
 from swarm_common.mission import load_mission  # noqa: E402
 

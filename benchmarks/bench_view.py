@@ -4,7 +4,7 @@
 
 The planner's runtime and 100 simulated vehicles (the mission of bench_gcs_fleet.py: a
 200 x 200 grid of 50 m cells) in lockstep over the whole MAVLink protocol
-(`gcs_planner.lockstep`, 0.2 s ticks), so that the wall clock and the other processes on
+(`swarm_loopback.lockstep`, 0.2 s ticks), so that the wall clock and the other processes on
 the machine cannot change which decisions are made, three times: without a view; with the
 view served but no page open; with the view and PAGES real pages watching (Debian's
 chromium, headless, driven by Playwright in a process of its own, the first page showing
@@ -37,11 +37,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_gcs_fleet import fleet_mission  # noqa: E402
 
-from gcs_planner.lockstep import run_lockstep  # noqa: E402
-from gcs_planner.runtime import Runtime  # noqa: E402
-from gcs_planner.search import Search  # noqa: E402
+from gcs_planner.live.runtime import Runtime  # noqa: E402
+from gcs_planner.live.search import Search  # noqa: E402
 from gcs_planner.view.server import LiveView, ViewServer  # noqa: E402
 from gcs_planner.view.state import LiveState  # noqa: E402
+from swarm_loopback import run_lockstep  # noqa: E402
 
 FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync"]

@@ -5,7 +5,7 @@ against ArduCopter SITL, with what each did, measured in the vehicle's own time.
 
 Runs itself inside a private network namespace (`unshare -n`, so root), then, one after the
 other on tcp:127.0.0.1:5760, `vehicle-sim missions/sitl.yaml --tcp` (UAV 1) and SITL
-instance 0 (`gcs_planner.sitl`) at UAV 1's home, and on each: listens 5 s of vehicle time
+instance 0 (`gcs_planner.live.sitl`) at UAV 1's home, and on each: listens 5 s of vehicle time
 before asking for anything, asks for GPS_GLOBAL_ORIGIN / HOME_POSITION every 2 s, streams,
 GUIDED, arms every second until accepted, takes off to 20 m, a 30 m GUIDED leg north,
 DO_DIGICAM_CONTROL to the autopilot, an unknown mode, then LAND, and times the descent and
@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 
 from pymavlink import mavutil  # noqa: E402
 
-from gcs_planner.sitl import Sitl, find_arducopter, in_netns, launch_home, netns_argv  # noqa: E402
+from gcs_planner.live.sitl import Sitl, find_arducopter, in_netns, launch_home, netns_argv  # noqa: E402
 from swarm_common.mission import load_mission  # noqa: E402
 
 MISSION = ROOT / "missions" / "sitl.yaml"

@@ -281,7 +281,7 @@ class Acoapf:
 
 @dataclass(frozen=True, kw_only=True)
 class Sweep:
-    """Parameters of the "sweep" search method (`gcs_planner/sweep.py`): ACOAPF's online
+    """Parameters of the "sweep" search method (`gcs_planner/methods/sweep.py`): ACOAPF's online
     ant with look-ahead, a divided area and confirm-or-dismiss revisits."""
 
     horizon: int = _f(5, "moves looked ahead per decision (every turn-limited path of this "
@@ -427,7 +427,7 @@ class Mission:
     steps: int = _f(200, "decision steps of the search (paper: 200)", _ge(1))
     case: int = _f(2, "1: no eta and no N_T rule; 2: full ACOAPF (Section 3)", _one_of(1, 2))
     method: str = _f("sweep", "search method every UAV's agent runs: 'sweep' (ours, "
-                     "gcs_planner/sweep.py), 'acoapf' (the paper's rules, Case 1 or 2 by "
+                     "gcs_planner/methods/sweep.py), 'acoapf' (the paper's rules, Case 1 or 2 by "
                      "`case`) or a baseline ('lawnmower', 'random', 'lawnmower-lanes', "
                      "'lawnmower-replan')",
                      _one_of(*METHODS))

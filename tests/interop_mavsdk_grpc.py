@@ -70,10 +70,10 @@ async def fly(udp: int, grpc_port: int) -> None:
 
 
 def main() -> int:
-    from gcs_planner.sitl import in_netns
+    from gcs_planner.live.sitl import in_netns
 
     if not in_netns():
-        print("run me through gcs_planner.sitl.netns_argv", file=sys.stderr)
+        print("run me through gcs_planner.live.sitl.netns_argv", file=sys.stderr)
         return 2
     udp, grpc_port = _free(socket.SOCK_DGRAM), _free(socket.SOCK_STREAM)
     sim = subprocess.Popen([sys.executable, "-m", "vehicle_sim.cli", sys.argv[1], "--speedup",

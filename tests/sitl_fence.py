@@ -1,5 +1,5 @@
 """Run inside a private network namespace by tests/test_fence_upload.py: one ArduCopter SITL
-(`gcs_planner.sitl`), the planner's fence uploader (`gcs_planner.protocol.fence`) on a
+(`gcs_planner.live.sitl`), the planner's fence uploader (`gcs_planner.live.protocol.fence`) on a
 pymavlink link to it, then the fence read back with MISSION_REQUEST_LIST / _INT. Prints one
 JSON line: what was sent and what came back; stops SITL whatever happens."""
 
@@ -12,8 +12,8 @@ import time
 
 from pymavlink import mavutil
 
-from gcs_planner.protocol.fence import FenceUpload, plan_fence
-from gcs_planner.sitl import Sitl, find_arducopter, in_netns
+from gcs_planner.live.protocol.fence import FenceUpload, plan_fence
+from gcs_planner.live.sitl import Sitl, find_arducopter, in_netns
 from swarm_common.grid import GridFrame
 from swarm_common.mission import load_mission
 
@@ -22,7 +22,7 @@ FENCE = 1
 
 def main() -> int:
     if not in_netns():
-        print("run me through gcs_planner.sitl.netns_argv", file=sys.stderr)
+        print("run me through gcs_planner.live.sitl.netns_argv", file=sys.stderr)
         return 2
     mission = load_mission(sys.argv[1])
     grid = GridFrame(mission.grid, mission.origin)

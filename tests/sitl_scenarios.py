@@ -1,10 +1,10 @@
 """Scenarios against real ArduCopter SITL, run inside a private network namespace.
 
 Each scenario is run by `tests/test_sitl.py` as a child process in its own `unshare -n`
-(see `gcs_planner.sitl`), prints one JSON object with what it measured on its last line, and
+(see `gcs_planner.live.sitl`), prints one JSON object with what it measured on its last line, and
 stops every process it started. Run one by hand as root:
 
-    python -m gcs_planner.sitl exec -- .venv/bin/python tests/sitl_scenarios.py boot
+    python -m gcs_planner.live.sitl exec -- .venv/bin/python tests/sitl_scenarios.py boot
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from pathlib import Path
 
 from pymavlink import mavutil
 
-from gcs_planner.sitl import Sitl, SitlFleet, find_arducopter, in_netns
+from gcs_planner.live.sitl import Sitl, SitlFleet, find_arducopter, in_netns
 from swarm_common.mission import load_mission
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -289,7 +289,7 @@ def scenario_signed_flight(workdir: str, speedup: str = "10") -> dict:
     copter's heartbeats there (telemetry goes to every port); and forges unsigned packets as
     UAV 1 to the planner's port. `workdir` holds mission.yaml and signing.key; the planner
     writes signed.tlog and signed.json there."""
-    from gcs_planner.sitl import sitl_ports
+    from gcs_planner.live.sitl import sitl_ports
     from swarm_common import signing
 
     work = Path(workdir)
@@ -356,7 +356,7 @@ SCENARIOS = {"boot": scenario_boot, "sigkill": scenario_sigkill, "signing": scen
 
 def main(argv: list[str]) -> int:
     if not in_netns():
-        print("run inside a private network namespace (see gcs_planner.sitl)", file=sys.stderr)
+        print("run inside a private network namespace (see gcs_planner.live.sitl)", file=sys.stderr)
         return 2
     if find_arducopter() is None:
         print("no ArduCopter SITL binary", file=sys.stderr)

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from gcs_planner.acoapf.agent import (
+from gcs_planner.methods.acoapf.agent import (
     Agent,
     AgentConfig,
     KnownThreat,
@@ -15,8 +15,8 @@ from gcs_planner.acoapf.agent import (
     Observation,
     Rule,
 )
-from gcs_planner.acoapf.equations import DIRECTIONS
-from gcs_planner.headless import simulate
+from gcs_planner.methods.acoapf.equations import DIRECTIONS
+from gcs_planner.offline.headless import simulate
 from tests.conftest import build
 
 

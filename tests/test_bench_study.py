@@ -8,8 +8,8 @@ import copy
 import pytest
 import yaml
 
-from gcs_planner.bench import METHODS, load_missions, parse_sweep, run_study, study_tables
 from gcs_planner.cli import main
+from gcs_planner.offline.bench import METHODS, load_missions, parse_sweep, run_study, study_tables
 from swarm_common.mission import MissionError
 from tests.conftest import MISSIONS
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from gcs_planner.acoapf.equations import (
+from gcs_planner.methods.acoapf.equations import (
     DIRECTIONS,
     bayes_update,
     candidate_directions,
@@ -20,7 +20,7 @@ from gcs_planner.acoapf.equations import (
     repulsion,
     segment_distance,
 )
-from gcs_planner.acoapf.maps import PheromoneMap, TargetMap
+from gcs_planner.methods.acoapf.maps import PheromoneMap, TargetMap
 
 
 def test_eq6_bayes_by_hand():
@@ -152,7 +152,7 @@ def test_pheromone_lazy_global_update_equals_eager():
 
 def test_eq7_and_eq8_force_on_an_agent_by_hand(small_mission):
     """Attraction towards the strongest unconfirmed cell, repulsion from a known threat."""
-    from gcs_planner.acoapf.agent import Agent, AgentConfig, KnownThreat, Observation
+    from gcs_planner.methods.acoapf.agent import Agent, AgentConfig, KnownThreat, Observation
 
     a = Agent(AgentConfig.from_mission(small_mission), 1, (10, 10), 0.0,
               np.random.default_rng(0))
@@ -175,7 +175,7 @@ def test_eq7_and_eq8_force_on_an_agent_by_hand(small_mission):
 
 def test_eq10_sums_the_neighbours_before_the_floor(small_mission):
     """Two ants one cell apart: each cell loses the sum of both Eq. 11 amounts."""
-    from gcs_planner.acoapf.agent import Agent, AgentConfig
+    from gcs_planner.methods.acoapf.agent import Agent, AgentConfig
 
     a = Agent(AgentConfig.from_mission(small_mission), 1, (10, 10), 0.0,
               np.random.default_rng(0))
@@ -189,8 +189,8 @@ def test_eq10_sums_the_neighbours_before_the_floor(small_mission):
 
 
 def test_eq2_coverage_by_hand(small_mission):
-    from gcs_planner.record import MissionRecord, ScanRecord
-    from gcs_planner.summary import coverage_curve
+    from gcs_planner.report.record import MissionRecord, ScanRecord
+    from gcs_planner.report.summary import coverage_curve
 
     rec = MissionRecord.for_mission(small_mission, 1, steps=2)
     rec.scans = [ScanRecord(0, 1, (0, 0), 300.0),  # a corner: 11 cells of the 29

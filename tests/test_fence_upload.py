@@ -11,11 +11,11 @@ from pathlib import Path
 
 import pytest
 
-from gcs_planner.lockstep import run_lockstep
-from gcs_planner.protocol.fence import FenceUpload, plan_fence
-from gcs_planner.sitl import find_arducopter, netns_argv
+from gcs_planner.live.protocol.fence import FenceUpload, plan_fence
+from gcs_planner.live.sitl import find_arducopter, netns_argv
 from swarm_common.dialect import new_codec
 from swarm_common.grid import GridFrame
+from swarm_loopback import run_lockstep
 from tests.conftest import MISSIONS
 from tests.test_sim_missions import FENCE, download
 from vehicle_sim.testing import Lockstep, small_mission

@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from gcs_planner.runtime import Runtime
+from gcs_planner.live.runtime import Runtime
 from swarm_common.dialect import mavlink, new_codec
 from vehicle_sim.testing import Lockstep, small_mission
 

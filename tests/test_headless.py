@@ -6,8 +6,8 @@ import json
 import subprocess
 import sys
 
-from gcs_planner.bench import markdown_table, run_bench
-from gcs_planner.summary import SUMMARY_KEYS
+from gcs_planner.offline.bench import markdown_table, run_bench
+from gcs_planner.report.summary import SUMMARY_KEYS
 from tests.conftest import MISSIONS
 
 
@@ -55,7 +55,7 @@ def test_bad_usage_exits_2():
 
 
 def test_bench_table_has_every_method_and_the_paper_rows(small_mission, tmp_path):
-    from gcs_planner.bench import METHODS
+    from gcs_planner.offline.bench import METHODS
 
     rows = run_bench(small_mission, 2, workers=1)
     assert len(rows) == 2 * len(METHODS)
@@ -64,7 +64,7 @@ def test_bench_table_has_every_method_and_the_paper_rows(small_mission, tmp_path
                   "Lawnmower, lanes", "Lawnmower, re-plan", "targets sighted",
                   "Paper Case 1", "Paper Case 2", "coverage @40"):
         assert label in table
-    from gcs_planner.bench import bench_figure
+    from gcs_planner.offline.bench import bench_figure
 
     path = bench_figure(tmp_path / "bench.png", rows)
     assert path.stat().st_size > 10000
@@ -85,7 +85,7 @@ def test_bench_table_statistics_by_hand():
 
 def test_a_scaled_mission_makes_the_same_decisions(paper_mission):
     """--scale multiplies every length: in cell units the same mission, the same run."""
-    from gcs_planner.headless import simulate
+    from gcs_planner.offline.headless import simulate
     from swarm_common.mission import scaled
 
     for seed in (1, 2):

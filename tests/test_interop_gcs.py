@@ -260,7 +260,7 @@ def test_mavsdk_native_binding(one_vehicle):
 @pytest.mark.skipif(os.geteuid() != 0, reason="a private network namespace needs root "
                                                 "(CI runs as root)")
 def test_mavsdk_grpc_binding_in_a_private_namespace(small_mission, tmp_path):
-    from gcs_planner.sitl import netns_argv
+    from gcs_planner.live.sitl import netns_argv
 
     m = dataclasses.replace(small_mission, uavs=small_mission.uavs[:1])
     path = tmp_path / "one.yaml"

@@ -12,9 +12,9 @@ import time
 
 import pytest
 
-from gcs_planner.headless import simulate
-from gcs_planner.replay import read_log
-from gcs_planner.transport import open_link
+from gcs_planner.live.transport import open_link
+from gcs_planner.offline.headless import simulate
+from gcs_planner.offline.replay import read_log
 from swarm_common.mission import dump_mission
 
 

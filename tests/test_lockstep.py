@@ -8,10 +8,10 @@ import dataclasses
 
 import pytest
 
-from gcs_planner.headless import simulate
-from gcs_planner.lockstep import run_lockstep
-from gcs_planner.protocol.vehicle import State
+from gcs_planner.live.protocol.vehicle import State
+from gcs_planner.offline.headless import simulate
 from swarm_common.mission import scaled
+from swarm_loopback import run_lockstep
 
 DECISION_KEYS = ("coverage", "coverage_curve", "targets_total", "targets_found",
                  "false_targets", "threat_incursions", "collisions", "min_separation_m",

@@ -87,7 +87,7 @@ def test_the_dialect_works_in_another_pymavlink(tmp_path):
 
     import pymavlink
 
-    from gcs_planner.tlog import TlogWriter
+    from gcs_planner.offline.tlog import TlogWriter
     from swarm_common.dialect import new_codec
 
     src = Path(pymavlink.__file__).parent

@@ -7,9 +7,9 @@ import pytest
 from swarm_common.dialect import mavlink, new_codec
 from swarm_common.grid import GridFrame
 from swarm_common.mission import MissionError
+from swarm_common.world import World, sensor_rng
 from vehicle_sim.payload import CAMERA_COMPID, Payload
 from vehicle_sim.sensor import SearchSensor
-from vehicle_sim.world import World, sensor_rng
 
 ML = mavlink()
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from gcs_planner.protocol.vehicle import GUIDED, State, VehicleLink
+from gcs_planner.live.protocol.vehicle import GUIDED, State, VehicleLink
 from swarm_common.dialect import mavlink
 
 ML = mavlink()

@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 import yaml
 
-from gcs_planner.lockstep import run_lockstep
-from gcs_planner.replay import read_log, record_of, redecide, tracks_xy
-from gcs_planner.summary import summarize
-from gcs_planner.tlog import TlogWriter
+from gcs_planner.offline.replay import read_log, record_of, redecide, tracks_xy
+from gcs_planner.offline.tlog import TlogWriter
+from gcs_planner.report.summary import summarize
 from swarm_common.mission import dump_mission, mission_to_dict
+from swarm_loopback import run_lockstep
 
 
 @pytest.fixture(scope="module")
@@ -135,7 +135,7 @@ def test_a_log_written_by_pymavlink_mavlogfile_replays(flown, tmp_path, small_mi
     tl = read_log(d / "mission.tlog")
     src = mavutil.mavlogfile(str(d / "mission.tlog"))
     src.first_byte = False
-    from gcs_planner.replay import _open
+    from gcs_planner.offline.replay import _open
 
     reader = _open(d / "mission.tlog")
     out = mavutil.mavlogfile(str(tmp_path / "other.tlog"), write=True)
@@ -224,8 +224,8 @@ def test_a_damaged_region_is_reported_and_zeros_are_skipped(flown, tmp_path):
 
 def _pymavlink_records(path):
     """pymavlink mavlogfile's good records (the reference): (time, frame) in order."""
-    from gcs_planner.replay import _open
-    from gcs_planner.tlog import PLAUSIBLE
+    from gcs_planner.offline.replay import _open
+    from gcs_planner.offline.tlog import PLAUSIBLE
 
     reader, out = _open(path), []
     try:
@@ -239,7 +239,7 @@ def _pymavlink_records(path):
 
 def _record_end(path, near: int) -> int:
     """The end of the last record of the log at `path` that ends at or before byte `near`."""
-    from gcs_planner.tlog import TlogReader
+    from gcs_planner.offline.tlog import TlogReader
 
     end = 0
     for rec in TlogReader(path):
@@ -250,7 +250,7 @@ def _record_end(path, near: int) -> int:
 
 
 def _fast_records(path, **kwargs):
-    from gcs_planner.tlog import TlogReader
+    from gcs_planner.offline.tlog import TlogReader
 
     reader = TlogReader(path, **kwargs)
     return [(r.time, r.frame) for r in reader], reader
@@ -296,7 +296,7 @@ def test_the_fast_reader_gives_pymavlinks_records(flown, tmp_path, damage):
 def test_the_fast_reader_keeps_every_record_that_bit_flips_spared(flown, tmp_path):
     """Thirty flipped bits: every record whose frame is intact is found (pymavlink's reader
     can lose some after a bad length), and nothing pymavlink finds is missed."""
-    from gcs_planner.tlog import PLAUSIBLE, TlogReader
+    from gcs_planner.offline.tlog import PLAUSIBLE, TlogReader
 
     d, _ = flown
     data = (d / "mission.tlog").read_bytes()[:_record_end(d / "mission.tlog", 300_000)]
@@ -322,7 +322,7 @@ def test_the_fast_reader_keeps_every_record_that_bit_flips_spared(flown, tmp_pat
 
 
 def test_the_fast_reader_hands_back_only_the_types_asked_for(flown):
-    from gcs_planner.tlog import TlogReader
+    from gcs_planner.offline.tlog import TlogReader
     from swarm_common.dialect import mavlink
 
     d, _ = flown

@@ -7,10 +7,10 @@ from __future__ import annotations
 import pytest
 
 from gcs_planner import cli
-from gcs_planner.lockstep import EPOCH, run_lockstep
-from gcs_planner.replay import LogError, read_log, record_of, redecide
-from gcs_planner.resume import check_log, resume
-from gcs_planner.tlog import TlogWriter
+from gcs_planner.live.resume import check_log, resume
+from gcs_planner.offline.replay import LogError, read_log, record_of, redecide
+from gcs_planner.offline.tlog import TlogWriter
+from swarm_loopback import EPOCH, run_lockstep
 from vehicle_sim.fleet import Fleet
 
 KEYS = ("coverage", "coverage_curve", "targets_found", "false_targets", "threat_incursions",

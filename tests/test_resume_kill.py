@@ -17,10 +17,10 @@ import time
 
 import pytest
 
-from gcs_planner.headless import simulate
-from gcs_planner.replay import read_log, redecide
-from gcs_planner.summary import SUMMARY_KEYS
-from gcs_planner.transport import open_link
+from gcs_planner.live.transport import open_link
+from gcs_planner.offline.headless import simulate
+from gcs_planner.offline.replay import read_log, redecide
+from gcs_planner.report.summary import SUMMARY_KEYS
 from swarm_common.mission import dump_mission
 
 SPEEDUP = 20.0

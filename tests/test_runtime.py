@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from gcs_planner.runtime import Runtime
+from gcs_planner.live.runtime import Runtime
 from swarm_common.dialect import mavlink, new_codec
 
 ML = mavlink()
@@ -122,8 +122,8 @@ def test_a_scan_that_never_comes_is_asked_for_a_bounded_number_of_times(small_mi
     """A payload that answers ACCEPTED and brings nothing: the UAV decides without it."""
     import dataclasses
 
-    from gcs_planner.protocol.vehicle import State
-    from gcs_planner.search import CompletedScan
+    from gcs_planner.live.protocol.vehicle import State
+    from gcs_planner.live.search import CompletedScan
     from swarm_common.geo import LatLon
 
     mission = dataclasses.replace(small_mission, planner=dataclasses.replace(

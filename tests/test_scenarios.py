@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 import yaml
 
-from gcs_planner.batch import neighbours_in_range
 from gcs_planner.cli import main
-from gcs_planner.headless import simulate
+from gcs_planner.methods.batch import neighbours_in_range
+from gcs_planner.offline.headless import simulate
 from swarm_common.grid import footprint_offsets
 from swarm_common.mission import mission_from_dict
 from tests.conftest import MISSIONS
@@ -134,8 +134,8 @@ def test_bad_events_name_file_and_field_and_exit_2(tmp_path, small_dict, capsys,
 
 
 def test_lockstep_honours_the_events_and_equals_headless(small_dict):
-    from gcs_planner.lockstep import run_lockstep
-    from gcs_planner.protocol.vehicle import State
+    from gcs_planner.live.protocol.vehicle import State
+    from swarm_loopback import run_lockstep
 
     small_dict["events"] = [
         {"step": 12, "kind": "lost", "uavs": [2]},

@@ -7,12 +7,12 @@ from __future__ import annotations
 import pytest
 
 from gcs_planner import cli
-from gcs_planner.headless import simulate
-from gcs_planner.lockstep import EPOCH, run_lockstep
-from gcs_planner.protocol.vehicle import State
-from gcs_planner.runtime import Runtime
+from gcs_planner.live.protocol.vehicle import State
+from gcs_planner.live.runtime import Runtime
+from gcs_planner.offline.headless import simulate
 from swarm_common import signing
 from swarm_common.dialect import mavlink, new_codec
+from swarm_loopback import EPOCH, run_lockstep
 
 ML = mavlink()
 KEY = bytes(range(32))

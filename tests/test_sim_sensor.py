@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from swarm_common.grid import GridFrame
+from swarm_common.world import World, sensor_rng, threat_report
 from vehicle_sim.testing import Lockstep, acks, small_mission
-from vehicle_sim.world import World, sensor_rng, threat_report
 
 SEED = 7
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 
 from swarm_common.grid import GridFrame
+from swarm_common.world import World
 from vehicle_sim.testing import small_mission
-from vehicle_sim.world import World
 
 
 def test_threats_at_matches_every_disc_checked_by_hand():

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from gcs_planner.sitl import find_arducopter, launch_home, netns_argv
+from gcs_planner.live.sitl import find_arducopter, launch_home, netns_argv
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "tests" / "sitl_scenarios.py"
@@ -112,7 +112,7 @@ def test_three_sitl_copters_fly_the_search_through_their_payloads(tmp_path):
     cells' centres), a payload each, the planner over UDP; the tlog shows the whole flight
     (armed, every decided cell flown within 5 m, home, disarmed, no threat entered), and the
     coverage is the headless run's."""
-    from gcs_planner.headless import simulate
+    from gcs_planner.offline.headless import simulate
     from swarm_common.mission import load_mission
 
     mission_path = ROOT / "missions" / "sitl.yaml"
@@ -211,7 +211,7 @@ def test_a_whole_search_flown_signed_against_sitl_refuses_a_strangers_land(tmp_p
     false detections) are dropped and counted."""
     import dataclasses
 
-    from gcs_planner.headless import simulate
+    from gcs_planner.offline.headless import simulate
     from swarm_common.mission import dump_mission, load_mission
 
     full = load_mission(ROOT / "missions" / "sitl.yaml")

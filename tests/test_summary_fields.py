@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import json
 
-from gcs_planner.record import MissionRecord, ScanRecord, VehicleRecord
-from gcs_planner.summary import SUMMARY_KEYS, summarize
+from gcs_planner.report.record import MissionRecord, ScanRecord, VehicleRecord
+from gcs_planner.report.summary import SUMMARY_KEYS, summarize
 from swarm_common.mission import Event, Target, Threat, Truth
 
 

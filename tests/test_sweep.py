@@ -7,9 +7,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from gcs_planner.acoapf.agent import AgentConfig, Observation
-from gcs_planner.headless import agent_rng, make_agents, simulate
-from gcs_planner.sweep import SweepAgent, diagonal_swath, lane_groups, split_strips
+from gcs_planner.methods.acoapf.agent import AgentConfig, Observation
+from gcs_planner.methods.registry import agent_rng, make_agents
+from gcs_planner.methods.sweep import SweepAgent, diagonal_swath, lane_groups, split_strips
+from gcs_planner.offline.headless import simulate
 from swarm_common.mission import Sweep
 
 

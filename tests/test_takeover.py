@@ -11,9 +11,9 @@ from __future__ import annotations
 import pytest
 
 from gcs_planner import cli
-from gcs_planner.lockstep import EPOCH, run_lockstep
-from gcs_planner.protocol.vehicle import State
+from gcs_planner.live.protocol.vehicle import State
 from swarm_common.dialect import mavlink, new_codec
+from swarm_loopback import EPOCH, run_lockstep
 
 ML = mavlink()
 STRANGER = 254  # another ground station's system id

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from gcs_planner import cli
-from gcs_planner.runtime import Runtime
-from gcs_planner.transport import LinkError, open_link
+from gcs_planner.live.runtime import Runtime
+from gcs_planner.live.transport import LinkError, open_link
 from swarm_common.dialect import mavlink, new_codec
 
 ML = mavlink()

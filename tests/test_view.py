@@ -26,14 +26,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gcs_planner.lockstep import run_lockstep
-from gcs_planner.replay import read_log
-from gcs_planner.tlog import TlogWriter
+from gcs_planner.offline.replay import read_log
+from gcs_planner.offline.tlog import TlogWriter
 from gcs_planner.view.server import ViewError, parse_address
 from gcs_planner.view.state import LiveState, ReplayState, spread_of_bench
 from swarm_common.geo import LatLon
 from swarm_common.grid import GridFrame
 from swarm_common.mission import load_mission
+from swarm_loopback import run_lockstep
 
 ROOT = Path(__file__).resolve().parent.parent
 CHROMIUM = "/usr/bin/chromium"
@@ -85,7 +85,7 @@ def test_spread_of_bench_names_the_file(small_mission):
     assert spread_of_bench(data, dataclasses.replace(acoapf, case=1)) is None
     assert spread_of_bench(data, dataclasses.replace(acoapf, method="lawnmower")) is None
     # the default method's rows, under the label the bench writes them with
-    from gcs_planner.bench import METHODS
+    from gcs_planner.offline.bench import METHODS
 
     label = next(m.label for m in METHODS if m.method == "sweep")
     ours = {"mission": "small", "rows": [{"method": label, "coverage_curve": c} for c in curves]}

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from swarm_common.grid import GridFrame
-from vehicle_sim.world import World, sensor_rng, threat_report
+from swarm_common.world import World, sensor_rng, threat_report
 
 
 @pytest.fixture()

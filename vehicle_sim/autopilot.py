@@ -29,6 +29,7 @@ from swarm_common.geo import LatLon, latlon_to_ne
 from swarm_common.grid import VehicleFrame
 from swarm_common.mission import Mission, Uav
 from swarm_common.signing import timestamp_of
+from swarm_common.world import World, sensor_rng
 from vehicle_sim.fence import ALT_MAX, CIRCLE, POLYGON
 from vehicle_sim.handlers import COMPID, Command, MavlinkHandlers
 from vehicle_sim.mission_protocol import MissionHandlers
@@ -36,7 +37,6 @@ from vehicle_sim.params import ParamStore, vehicle_params
 from vehicle_sim.sensor import Scan, SearchSensor
 from vehicle_sim.telemetry import Streams, Telemetry
 from vehicle_sim.vehicle import Mode, Vehicle
-from vehicle_sim.world import World, sensor_rng
 
 __all__ = ["COMPID", "OWN_LINK", "SHARED_LINK", "TICK", "Command", "Incursion", "SimVehicle"]
 

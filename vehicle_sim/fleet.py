@@ -11,9 +11,9 @@ from __future__ import annotations
 
 from swarm_common.grid import GridFrame
 from swarm_common.mission import Mission, MissionError
+from swarm_common.world import World
 from vehicle_sim import SimError
 from vehicle_sim.autopilot import OWN_LINK, SHARED_LINK, SimVehicle
-from vehicle_sim.world import World
 
 __all__ = ["OWN_LINK", "SHARED_LINK", "Fleet"]
 

@@ -54,8 +54,8 @@ from swarm_common.dialect import mavlink, new_codec
 from swarm_common.geo import LatLon
 from swarm_common.grid import GridFrame
 from swarm_common.mission import Mission, MissionError
+from swarm_common.world import World, sensor_rng
 from vehicle_sim.sensor import SearchSensor
-from vehicle_sim.world import World, sensor_rng
 
 __all__ = ["CAMERA_COMPID", "KEPT_SCANS", "Payload"]
 

@@ -39,7 +39,7 @@ import numpy as np
 
 from swarm_common.grid import Cell, GridFrame, footprint_offsets
 from swarm_common.mission import Mission, MissionError
-from vehicle_sim.world import ScanResult, World, f32, threat_report
+from swarm_common.world import ScanResult, World, f32, threat_report
 
 __all__ = ["DETECTIONS_PER_PART", "Scan", "SearchSensor"]
 

@@ -35,8 +35,8 @@ from collections import Counter, deque
 
 import numpy as np
 
-from gcs_planner.acoapf.agent import Rule
-from gcs_planner.summary import coverage_curve
+from gcs_planner.methods.acoapf.agent import Rule
+from gcs_planner.report.summary import coverage_curve
 from swarm_common import SwarmError
 from swarm_common.geo import LatLon
 from swarm_common.grid import GridFrame, footprint_offsets
@@ -101,7 +101,7 @@ def spread_of_bench(data: dict, mission: Mission, source: str = "bench JSON") ->
     if data.get("mission") != mission.name:
         raise ValueError(f"{source}: mission: {data.get('mission')!r} is not the mission "
                          f"flown ({mission.name!r})")
-    from gcs_planner.bench import METHODS  # the labels the bench wrote its rows under
+    from gcs_planner.offline.bench import METHODS  # the labels the bench wrote its rows under
 
     label = next((m.label for m in METHODS if m.method == mission.method
                   and (m.method != "acoapf" or m.case == mission.case)), mission.method)
@@ -246,7 +246,7 @@ class ReplayState:
     """Frames of a mission log at any time: `frame(t)`, t in seconds from the log's start."""
 
     def __init__(self, timeline, mission: Mission | None = None, *, spread: dict | None = None):
-        from gcs_planner.replay import Rerun, effective_header, grid_of, record_of
+        from gcs_planner.offline.replay import Rerun, effective_header, grid_of, record_of
 
         tl = timeline
         h = effective_header(tl, mission)

@@ -34,7 +34,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from gcs_planner.record import MissionRecord
+from gcs_planner.report.record import MissionRecord
 from swarm_common.grid import footprint_offsets
 from swarm_common.mission import Event, Target, Threat, Truth
 
@@ -206,7 +206,7 @@ def summarize(record: MissionRecord, truth: Truth | None = None,
     """The summary of one mission (see the module docstring for each figure).
 
     `tracks` (live run and replay: each vehicle's reported positions) adds a `flight` block
-    of figures about what was flown rather than decided (`gcs_planner.flight`). `events`
+    of figures about what was flown rather than decided (`gcs_planner.report.flight`). `events`
     (the mission's) adds its pop-up targets and threats to the truth, from their step on.
     """
     curve = coverage_curve(record)
@@ -263,7 +263,7 @@ def summarize(record: MissionRecord, truth: Truth | None = None,
         out["targets_sighted"] = _sighted(record, cells, target_since)
         out["target_confirm_steps"] = [first.get(c) for c in cells]
     if tracks is not None:
-        from gcs_planner.flight import flight_figures
+        from gcs_planner.report.flight import flight_figures
 
         out["flight"] = flight_figures(tracks, truth, record.d_min)
     return out

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from gcs_planner.acoapf.equations import log_odds_steps
+from gcs_planner.methods.acoapf.equations import log_odds_steps
 
 __all__ = ["PheromoneMap", "SearchedMap", "TargetMap"]
 

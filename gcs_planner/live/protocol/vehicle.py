@@ -48,16 +48,15 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from swarm_common.ardupilot import COPTER_MODES
 from swarm_common.dialect import mavlink
 from swarm_common.geo import LatLon
 from swarm_common.mission import Mission
 
-__all__ = ["COPTER_MODES", "SEQUENCE", "State", "VehicleLink"]
+__all__ = ["SEQUENCE", "State", "VehicleLink"]
 
 ML = mavlink()
 
-COPTER_MODES = {0: "STABILIZE", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL",
-                9: "LAND", 16: "POSHOLD", 17: "BRAKE", 21: "SMART_RTL"}
 GUIDED, LOITER, RTL, LAND = 4, 5, 6, 9
 # what ArduCopter's GCS failsafe switches a flying vehicle to (FS_GCS_ENABLE 1, 3-5, 7): RTL,
 # SMART_RTL, LAND, BRAKE; found in one of them at a resume, the vehicle was sent there by
@@ -217,7 +216,7 @@ class VehicleLink:
     params: dict[str, float] = field(default_factory=dict)  # PARAM_VALUEs seen
     gcs_timeout_s: float | None = None  # FS_GCS_TIMEOUT at least this (sped-up simulators)
     _param_asked_at: float | None = None
-    # resuming a search (gcs_planner.resume): a vehicle found flying goes from GUIDED
+    # resuming a search (gcs_planner.live.resume): a vehicle found flying goes from GUIDED
     # straight back to SEARCHING; one whose search had ended is sent home
     resume: bool = False
     resume_done: bool = False

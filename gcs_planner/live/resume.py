@@ -15,11 +15,11 @@ Pure: it works on a `Runtime` and a `Timeline`; no I/O.
 
 from __future__ import annotations
 
-from gcs_planner.acoapf.agent import Rule
-from gcs_planner.replay import LogError, Timeline, effective_header
-from gcs_planner.reports import threat_from_report
-from gcs_planner.runtime import Runtime
-from gcs_planner.search import CompletedScan, Outputs
+from gcs_planner.live.runtime import Runtime
+from gcs_planner.live.search import CompletedScan, Outputs
+from gcs_planner.methods.acoapf.agent import Rule
+from gcs_planner.methods.reports import threat_from_report
+from gcs_planner.offline.replay import LogError, Timeline, effective_header
 from swarm_common.grid import VehicleFrame
 from swarm_common.mission import Mission
 

@@ -1,6 +1,6 @@
 """One ACOAPF ant: a UAV's own maps and its decision rule. Pure numpy, no I/O.
 
-How it works, per decision step k (the caller keeps this order; `gcs_planner.headless` and
+How it works, per decision step k (the caller keeps this order; `gcs_planner.offline.headless` and
 the live runtime both do):
 
 1. `observe(obs)` for the UAV's own scan at step k, then for each neighbour's scan (when the
@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gcs_planner.acoapf.equations import (
+from gcs_planner.methods.acoapf.equations import (
     DIRECTIONS,
     candidate_directions,
     deterministic_choice,
@@ -43,7 +43,7 @@ from gcs_planner.acoapf.equations import (
     repulsion,
     segment_distance,
 )
-from gcs_planner.acoapf.maps import PheromoneMap, SearchedMap, TargetMap
+from gcs_planner.methods.acoapf.maps import PheromoneMap, SearchedMap, TargetMap
 from swarm_common.grid import Cell, footprint_offsets
 from swarm_common.mission import Acoapf, Mission
 

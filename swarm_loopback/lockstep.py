@@ -15,7 +15,7 @@ signing in the planner / in the vehicles (provisioned before) / by SETUP_SIGNING
 `payload_drop` (a fraction, 0 for none) flies the vehicles as ArduCopters with no sensor of
 their own and a search payload each (`vehicle_sim.payload`, component 100) between vehicle
 and link, as `gcs-planner sitl` does, losing that fraction of its scan report datagrams.
-`view` is fed as `gcs_planner.live.run_live` feeds it: the runtime once per tick, then the
+`view` is fed as `gcs_planner.live.run.run_live` feeds it: the runtime once per tick, then the
 summary.
 """
 
@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gcs_planner.runtime import Runtime
-from gcs_planner.summary import summarize
-from gcs_planner.transport import LoopbackEnd, loopback_pair
+from gcs_planner.live.runtime import Runtime
+from gcs_planner.live.transport import LoopbackEnd, loopback_pair
+from gcs_planner.report.summary import summarize
 from swarm_common.mission import Mission, MissionError
 
 __all__ = ["EPOCH", "LockstepResult", "run_lockstep"]
@@ -65,7 +65,7 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
     """Fly `mission` (with its truth, for the simulator) against the planner in lockstep.
 
     `fleet` and `start` go on with vehicles already flying (a restarted planner); `prepare`
-    is given the new runtime before the first tick (e.g. `gcs_planner.resume.resume`)."""
+    is given the new runtime before the first tick (e.g. `gcs_planner.live.resume.resume`)."""
     from vehicle_sim.fleet import Fleet
 
     if mission.truth is None:

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gcs_planner.headless import simulate
+from gcs_planner.offline.headless import simulate
 from swarm_common.mission import (
     Mission,
     MissionError,
@@ -270,7 +270,7 @@ def markdown_table(rows: list[dict], steps: int, paper: bool = True) -> str:
 def bench_figure(path, rows: list[dict], title: str = ""):
     """Fig. 4 over seeds: each method's mean coverage curve, ± one standard deviation
     shaded, with the paper's two single-run figures marked at step 200."""
-    from gcs_planner.plots import coverage_figure
+    from gcs_planner.report.plots import coverage_figure
 
     curves, spread = {}, {}
     for m in METHODS:

@@ -27,14 +27,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from gcs_planner.acoapf.agent import Rule
-from gcs_planner.batch import share_and_decide
-from gcs_planner.headless import make_agents
-from gcs_planner.record import MissionRecord, ScanRecord, VehicleRecord
-from gcs_planner.reports import observation, threat_from_report
-from gcs_planner.runtime import GCS_SYSID
-from gcs_planner.tlog import SNIFF_BYTES, TlogReader
+from gcs_planner.methods.acoapf.agent import Rule
+from gcs_planner.methods.batch import share_and_decide
+from gcs_planner.methods.registry import make_agents
+from gcs_planner.methods.reports import observation, threat_from_report
+from gcs_planner.offline.tlog import SNIFF_BYTES, TlogReader
+from gcs_planner.report.record import MissionRecord, ScanRecord, VehicleRecord
 from swarm_common import SwarmError
+from swarm_common.ardupilot import COPTER_MODES, GCS_SYSID
 from swarm_common.dialect import mavlink
 from swarm_common.events import silent_at
 from swarm_common.geo import LatLon
@@ -224,8 +224,6 @@ def _take(tl: Timeline, msg, t: float, pending, threats, last_mode) -> None:
         armed = bool(msg.base_mode & ML.MAV_MODE_FLAG_SAFETY_ARMED)
         if last_mode.get(src) != (msg.custom_mode, armed):
             last_mode[src] = (msg.custom_mode, armed)
-            from gcs_planner.protocol.vehicle import COPTER_MODES
-
             tl.modes[src].append((t, COPTER_MODES.get(msg.custom_mode, str(msg.custom_mode)),
                                   armed))
     elif kind == "GLOBAL_POSITION_INT" and (msg.lat or msg.lon):  # 0, 0: no fix yet

@@ -68,8 +68,12 @@ from functools import lru_cache
 
 import numpy as np
 
-from gcs_planner.acoapf.agent import THREAT_SLACK, Agent, AgentConfig, Rule
-from gcs_planner.acoapf.equations import DIRECTIONS, candidate_directions, deterministic_choice
+from gcs_planner.methods.acoapf.agent import THREAT_SLACK, Agent, AgentConfig, Rule
+from gcs_planner.methods.acoapf.equations import (
+    DIRECTIONS,
+    candidate_directions,
+    deterministic_choice,
+)
 from swarm_common.grid import Cell, footprint_offsets
 from swarm_common.mission import Sweep
 

@@ -15,8 +15,8 @@ import heapq
 import math
 from collections.abc import Iterable
 
-from gcs_planner.acoapf.agent import KnownThreat
-from gcs_planner.acoapf.equations import DIRECTIONS, point_segment_distance
+from gcs_planner.methods.acoapf.agent import KnownThreat
+from gcs_planner.methods.acoapf.equations import DIRECTIONS, point_segment_distance
 from swarm_common.grid import Cell
 
 __all__ = ["safe_route"]

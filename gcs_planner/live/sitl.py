@@ -13,7 +13,7 @@ Reusable on its own (a test that needs one real autopilot, or `gcs-planner sitl`
 How it works. SITL always binds fixed ports on 0.0.0.0 (5760 + 10 k for SERIAL0, a TCP
 server, 5762 / 5763 + 10 k for SERIAL1 / SERIAL2, 5501 + 10 k for its simulator input), so it
 runs, with everything that talks to it, inside a private network namespace:
-`netns_argv(cmd)` wraps a command as `unshare -n python -m gcs_planner.sitl exec -- cmd`,
+`netns_argv(cmd)` wraps a command as `unshare -n python -m gcs_planner.live.sitl exec -- cmd`,
 which brings the namespace's loopback up (an ioctl, no `ip` needed) and execs the command.
 Nothing outside can reach the namespace, so the fixed ports cannot clash with anything.
 SITL waits for a client on SERIAL0 before it boots, and its clock is synthetic (`-S`):
@@ -37,6 +37,8 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+
+from gcs_planner.live.simulator import simulator_command
 
 __all__ = ["ENV_BINARY", "IN_NETNS_ENV", "Sitl", "SitlFleet", "find_arducopter", "in_netns",
            "launch_home", "lo_up", "netns_argv", "sitl_ports"]
@@ -79,7 +81,7 @@ def in_netns() -> bool:
 
 def netns_argv(argv: Sequence[str]) -> list[str]:
     """`argv` run inside a new private network namespace with its loopback up."""
-    return ["unshare", "-n", sys.executable, "-m", "gcs_planner.sitl", "exec", "--", *argv]
+    return ["unshare", "-n", sys.executable, "-m", "gcs_planner.live.sitl", "exec", "--", *argv]
 
 
 def write_parm(path: Path, params: Mapping[str, float]) -> Path:
@@ -202,7 +204,7 @@ class SitlFleet:
                 port = gcs_port_base + k
                 log = open(workdir / f"payload{k}.log", "wb")  # noqa: SIM115 (kept by Popen)
                 fleet.payloads.append(subprocess.Popen(
-                    [sys.executable, "-m", "vehicle_sim.cli", "payload", str(mission_path),
+                    [*simulator_command(), "payload", str(mission_path),
                      "--sysid", str(sitl.sysid), "--autopilot", sitl.url,
                      "--gcs", f"udpout:127.0.0.1:{port}", "--seed", str(seed),
                      "--drop", f"{drop:g}"], stdout=log, stderr=subprocess.STDOUT,
@@ -288,7 +290,7 @@ def fly_fleet(mission_path: str, *, binary: str | Path, speedup: float = 10.0, s
 
 def _exec_main(argv: Sequence[str]) -> int:
     if not argv:
-        print("usage: python -m gcs_planner.sitl exec -- COMMAND ...", file=sys.stderr)
+        print("usage: python -m gcs_planner.live.sitl exec -- COMMAND ...", file=sys.stderr)
         return 2
     lo_up()
     os.environ[IN_NETNS_ENV] = "1"
@@ -299,7 +301,7 @@ def _exec_main(argv: Sequence[str]) -> int:
 if __name__ == "__main__":
     args = sys.argv[1:]
     if args[:1] != ["exec"]:
-        print("usage: python -m gcs_planner.sitl exec -- COMMAND ...", file=sys.stderr)
+        print("usage: python -m gcs_planner.live.sitl exec -- COMMAND ...", file=sys.stderr)
         sys.exit(2)
     args = args[1:]
     if args[:1] == ["--"]:

@@ -2,8 +2,8 @@
 
 Sans-IO and clock-free: `receive(link_id, data, now)` takes bytes that arrived on a link,
 `tick(now)` runs everything time-driven, `outgoing()` drains the bytes to send, each tagged
-with its link. `gcs_planner.live` wires it to sockets and the wall clock,
-`gcs_planner.lockstep` to in-memory links and a fake clock. It works on a mission without
+with its link. `gcs_planner.live.run` wires it to sockets and the wall clock,
+`swarm_loopback.lockstep` to in-memory links and a fake clock. It works on a mission without
 ground truth; it knows the world only through what arrives over MAVLink.
 
 Dispatch is by source system id. A mission UAV is bound to the link its heartbeats come
@@ -22,13 +22,14 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from gcs_planner.headless import make_agents
-from gcs_planner.protocol.fence import FenceUpload, plan_fence
-from gcs_planner.protocol.vehicle import FINAL, State, VehicleLink
-from gcs_planner.record import MissionRecord
-from gcs_planner.reports import threat_from_report
-from gcs_planner.search import CompletedScan, Outputs, Search, Slot
+from gcs_planner.live.protocol.fence import FenceUpload, plan_fence
+from gcs_planner.live.protocol.vehicle import FINAL, State, VehicleLink
+from gcs_planner.live.search import CompletedScan, Outputs, Search, Slot
+from gcs_planner.methods.registry import make_agents
+from gcs_planner.methods.reports import threat_from_report
+from gcs_planner.report.record import MissionRecord
 from swarm_common import signing
+from swarm_common.ardupilot import GCS_COMPID, GCS_SYSID
 from swarm_common.dialect import mavlink, new_codec, reset_parser
 from swarm_common.geo import LatLon
 from swarm_common.grid import Cell, GridFrame
@@ -37,8 +38,6 @@ from swarm_common.mission import METHOD_IDS, Mission
 __all__ = ["GCS_COMPID", "GCS_SYSID", "Runtime"]
 
 ML = mavlink()
-GCS_SYSID = 255
-GCS_COMPID = ML.MAV_COMP_ID_MISSIONPLANNER
 
 
 # messages taken from any component of a mission vehicle: on a real vehicle the search
@@ -47,7 +46,7 @@ _ANY_COMPONENT = {"STATUSTEXT", "SEARCH_SCAN", "SEARCH_THREAT"}
 # what another station sends to command a vehicle (seen on a shared link)
 _COMMANDING = {"COMMAND_LONG", "COMMAND_INT", "SET_MODE", "SET_POSITION_TARGET_LOCAL_NED",
                "SET_POSITION_TARGET_GLOBAL_INT", "MISSION_ITEM_INT", "MISSION_COUNT"}
-# the vehicle's side of a fence upload (gcs_planner/protocol/fence.py)
+# the vehicle's side of a fence upload (gcs_planner/live/protocol/fence.py)
 _FENCE_REPLIES = {"MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"}
 
 

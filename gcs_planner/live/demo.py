@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import signal
 import subprocess
-import sys
 from pathlib import Path
 
-from gcs_planner.live import LiveResult, run_live
-from gcs_planner.transport import open_link
+from gcs_planner.live.run import LiveResult, run_live
+from gcs_planner.live.simulator import simulator_command
+from gcs_planner.live.transport import open_link
 from swarm_common.mission import Mission, dump_mission
 
 __all__ = ["run_demo"]
@@ -29,8 +29,7 @@ def run_demo(mission: Mission, *, out_dir: str | Path, seed: int, speedup: float
     mission_path = out / "mission.yaml"
     dump_mission(mission, mission_path)
     links = [open_link("udpin:127.0.0.1:0") for _ in mission.uavs]
-    cmd = [sys.executable, "-m", "vehicle_sim.cli", str(mission_path), "--seed", str(seed),
-           "--speedup", str(speedup)]
+    cmd = [*simulator_command(), str(mission_path), "--seed", str(seed), "--speedup", str(speedup)]
     for link in links:
         link.name = f"udpin:127.0.0.1:{link.local_port}"
         cmd += ["--out", f"udpout:127.0.0.1:{link.local_port}"]

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from gcs_planner.acoapf.agent import Agent, Decision, Neighbour, Observation
+from gcs_planner.methods.acoapf.agent import Agent, Decision, Neighbour, Observation
 from swarm_common.grid import Cell
 
 __all__ = ["BatchResult", "neighbours_in_range", "share_and_decide"]

@@ -8,7 +8,8 @@ decided before it; then every UAV moves to its claim. Step 0 is the launch scan;
 scan is at step `steps`, after the last move.
 
 Deterministic for a seed: sensor noise comes from one stream per vehicle
-(`vehicle_sim.world.sensor_rng`), tie-breaking from one stream per agent (`agent_rng`).
+(`swarm_common.world.sensor_rng`), tie-breaking from one stream per agent
+(`gcs_planner.methods.registry.agent_rng`).
 """
 
 from __future__ import annotations
@@ -17,62 +18,18 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
-from gcs_planner.acoapf.agent import Agent, AgentConfig, Observation
-from gcs_planner.baselines import LaneLawnmower, Lawnmower, RandomWalk, ReplanLawnmower
-from gcs_planner.batch import share_and_decide
-from gcs_planner.record import MissionRecord, ScanRecord
-from gcs_planner.reports import observation, threat_from_report
-from gcs_planner.summary import summarize
-from gcs_planner.sweep import SweepAgent
+from gcs_planner.methods.acoapf.agent import Agent, Observation
+from gcs_planner.methods.batch import share_and_decide
+from gcs_planner.methods.registry import make_agents
+from gcs_planner.methods.reports import observation, threat_from_report
+from gcs_planner.report.record import MissionRecord, ScanRecord
+from gcs_planner.report.summary import summarize
 from swarm_common.events import lost_at, silent_at
 from swarm_common.grid import GridFrame
-from swarm_common.mission import METHODS, Mission, MissionError
-from vehicle_sim.world import World, f32, sensor_rng, threat_report
+from swarm_common.mission import Mission, MissionError
+from swarm_common.world import World, f32, sensor_rng, threat_report
 
-__all__ = ["METHODS", "HeadlessResult", "agent_rng", "make_agents", "simulate"]
-
-
-def agent_rng(seed: int, sysid: int) -> np.random.Generator:
-    """The tie-breaking stream of one UAV's agent in a seeded run."""
-    return np.random.default_rng(np.random.SeedSequence([int(seed), 0xAC0A, int(sysid)]))
-
-
-def make_agents(mission: Mission, seed: int, method: str | None = None) -> list[Agent]:
-    """One agent per UAV, in system-id order, running `method` (default the mission's)."""
-    method = method or mission.method
-    config = AgentConfig.from_mission(mission)
-    uavs = sorted(mission.uavs, key=lambda u: u.sysid)
-    agents: list[Agent] = []
-    # strips ordered west to east by launch column
-    west_east = sorted(uavs, key=lambda v: (v.cell[0], v.sysid))
-    launches = {v.sysid: (west_east.index(v), v.cell) for v in uavs}
-    for u in uavs:
-        rng = agent_rng(seed, u.sysid)
-        if method == "acoapf":
-            agents.append(Agent(config, u.sysid, u.cell, u.heading, rng))
-        elif method == "lawnmower":
-            # strips ordered west to east by launch column
-            order = sorted(uavs, key=lambda v: (v.cell[0], v.sysid)).index(u)
-            agents.append(Lawnmower(config, u.sysid, u.cell, u.heading, rng, strip=order,
-                                    strips=len(uavs)))
-        elif method == "lawnmower-lanes":
-            agents.append(LaneLawnmower(config, u.sysid, u.cell, u.heading, rng,
-                                        strip=launches[u.sysid][0], strips=len(uavs)))
-        elif method == "lawnmower-replan":
-            agents.append(ReplanLawnmower(config, u.sysid, u.cell, u.heading, rng,
-                                          strip=launches[u.sysid][0], strips=len(uavs),
-                                          launches=launches))
-        elif method == "sweep":
-            agents.append(SweepAgent(config, u.sysid, u.cell, u.heading, rng,
-                                     launches={v.sysid: v.cell for v in uavs},
-                                     params=mission.sweep))
-        elif method == "random":
-            agents.append(RandomWalk(config, u.sysid, u.cell, u.heading, rng))
-        else:
-            raise MissionError(f"unknown method {method!r} (one of {', '.join(METHODS)})")
-    return agents
+__all__ = ["HeadlessResult", "simulate"]
 
 
 @dataclass

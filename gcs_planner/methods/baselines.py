@@ -10,7 +10,7 @@ UAVs, turn limit); only the choice among admissible moves differs.
 - `LaneLawnmower` (`lawnmower-lanes`): the same strips and lanes, but it flies every cell of
   every lane of its strip in boustrophedon order; lane cells inside a known threat's margin
   are dropped, and when a threat lies between the UAV and its next lane cell it flies the
-  threat-free way there (`gcs_planner.homing.safe_route`) and takes up its lane again. Only
+  threat-free way there (`gcs_planner.methods.homing.safe_route`) and takes up its lane again. Only
   when that way is much longer than the crow flies (a wall of threats) does it fly the
   nearest lane cell left instead, along its lane, and come back for the rest later.
 - `ReplanLawnmower` (`lawnmower-replan`): a `LaneLawnmower` that, when a UAV drops out of the
@@ -32,9 +32,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from gcs_planner.acoapf.agent import THREAT_SLACK, Agent, AgentConfig, Rule
-from gcs_planner.acoapf.equations import deterministic_choice, point_segment_distance
-from gcs_planner.homing import safe_route
+from gcs_planner.methods.acoapf.agent import THREAT_SLACK, Agent, AgentConfig, Rule
+from gcs_planner.methods.acoapf.equations import deterministic_choice, point_segment_distance
+from gcs_planner.methods.homing import safe_route
 from swarm_common.grid import Cell
 
 __all__ = ["LaneLawnmower", "Lawnmower", "RandomWalk", "ReplanLawnmower", "lane_route",

@@ -24,10 +24,10 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from gcs_planner.runtime import Runtime
-from gcs_planner.summary import summarize
-from gcs_planner.tlog import TlogWriter
-from gcs_planner.transport import MavutilLink
+from gcs_planner.live.runtime import Runtime
+from gcs_planner.live.transport import MavutilLink
+from gcs_planner.offline.tlog import TlogWriter
+from gcs_planner.report.summary import summarize
 from swarm_common.mission import Mission, Truth
 
 __all__ = ["LiveResult", "run_live"]
@@ -77,7 +77,7 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
                       on_traffic=writer.write if writer else None,
                       signing_key=signing_key, setup_signing=setup_signing)
     runtime.now = now()
-    if prepare is not None:  # e.g. a resumed search (gcs_planner.resume)
+    if prepare is not None:  # e.g. a resumed search (gcs_planner.live.resume)
         prepare(runtime)
     for k, link in enumerate(links):
         runtime.add_link(k, link.name, datagram=link.datagram)

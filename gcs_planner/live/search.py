@@ -7,7 +7,7 @@ the `Outputs` it is given.
 How it works. Every UAV in the search has a step counter. Round k waits until every UAV at
 step k has arrived at its target cell (within arrive_radius, by its own LOCAL_POSITION_NED)
 and the scan of that cell has come in. Then the round is one *batch*, processed exactly as
-`gcs_planner.headless` processes a step: every agent takes its own scan and then those of
+`gcs_planner.offline.headless` processes a step: every agent takes its own scan and then those of
 the UAVs within communication range, in system-id order; then the UAVs decide in system-id
 order, each seeing the cells and claims of the neighbours in range; each target goes out
 as SET_POSITION_TARGET_LOCAL_NED in that vehicle's own frame, with a SEARCH_DECISION journal
@@ -37,12 +37,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gcs_planner.acoapf.agent import Agent, KnownThreat, Observation, Rule
-from gcs_planner.batch import share_and_decide
-from gcs_planner.homing import safe_route
-from gcs_planner.protocol.vehicle import State, VehicleLink
-from gcs_planner.record import MissionRecord, ScanRecord
-from gcs_planner.reports import observation
+from gcs_planner.live.protocol.vehicle import State, VehicleLink
+from gcs_planner.methods.acoapf.agent import Agent, KnownThreat, Observation, Rule
+from gcs_planner.methods.batch import share_and_decide
+from gcs_planner.methods.homing import safe_route
+from gcs_planner.methods.reports import observation
+from gcs_planner.report.record import MissionRecord, ScanRecord
 from swarm_common.events import silent_at
 from swarm_common.grid import Cell, GridFrame, VehicleFrame, footprint_offsets
 from swarm_common.mission import Mission

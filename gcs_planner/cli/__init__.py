@@ -59,8 +59,8 @@ def _mission(path: str, case: int | None = None, steps: int | None = None,
 
 
 def cmd_simulate(args) -> int:
-    from gcs_planner.headless import simulate
-    from gcs_planner.summary import format_summary
+    from gcs_planner.offline.headless import simulate
+    from gcs_planner.report.summary import format_summary
 
     mission = _mission(args.mission, args.case, args.steps, args.method)
     result = simulate(mission, args.seed)
@@ -68,7 +68,7 @@ def cmd_simulate(args) -> int:
     if args.json:
         print(f"summary: {_write_json(args.json, result.summary)}")
     if args.plot:
-        from gcs_planner.plots import write_figures
+        from gcs_planner.report.plots import write_figures
 
         for p in write_figures(args.plot, record=result.record, summary=result.summary,
                                truth=mission.truth):
@@ -79,7 +79,7 @@ def cmd_simulate(args) -> int:
 def cmd_bench(args) -> int:
     import dataclasses
 
-    from gcs_planner.bench import (
+    from gcs_planner.offline.bench import (
         load_missions,
         parse_sweep,
         print_progress,
@@ -101,7 +101,7 @@ def cmd_bench(args) -> int:
         out.write_text(text + "\n", encoding="utf-8")
         print(f"tables: {out}")
     if args.plot:
-        from gcs_planner.bench import bench_figure
+        from gcs_planner.offline.bench import bench_figure
 
         first = rows[0]["mission"]
         mine = [r for r in rows if r["mission"] == first]
@@ -166,7 +166,7 @@ def _live_view(args, mission):
 
 
 def _finish_live(args, mission, result, extra_files=None) -> int:
-    from gcs_planner.summary import format_summary
+    from gcs_planner.report.summary import format_summary
 
     if sys.stderr.isatty():
         sys.stderr.write("\n")
@@ -184,7 +184,7 @@ def _finish_live(args, mission, result, extra_files=None) -> int:
     if args.json:
         print(f"summary: {_write_json(args.json, result.summary)}")
     if getattr(args, "plot", None):
-        from gcs_planner.plots import write_figures
+        from gcs_planner.report.plots import write_figures
 
         for p in write_figures(args.plot, record=result.runtime.record, summary=result.summary,
                                truth=mission.truth):
@@ -200,7 +200,7 @@ def _finish_live(args, mission, result, extra_files=None) -> int:
 
 
 def cmd_sitl(args) -> int:
-    from gcs_planner.sitl import find_arducopter, fly_fleet
+    from gcs_planner.live.sitl import find_arducopter, fly_fleet
 
     binary = find_arducopter(args.arducopter)
     if binary is None:
@@ -232,8 +232,8 @@ def cmd_run(args) -> int:
         raise MissionError("--setup-signing needs --signing-key FILE (the key to give)")
     prepare = None
     if args.resume:
-        from gcs_planner.replay import read_log
-        from gcs_planner.resume import check_log, resume
+        from gcs_planner.live.resume import check_log, resume
+        from gcs_planner.offline.replay import read_log
 
         timeline = read_log(args.resume)
         seed = check_log(timeline, mission)
@@ -244,8 +244,8 @@ def cmd_run(args) -> int:
 
         def prepare(runtime):
             resume(runtime, timeline)
-    from gcs_planner.live import run_live
-    from gcs_planner.transport import open_link
+    from gcs_planner.live.run import run_live
+    from gcs_planner.live.transport import open_link
 
     urls = args.connect or [f"udpin:127.0.0.1:{args.port_base + k}"
                             for k in range(len(mission.uavs))]
@@ -283,7 +283,7 @@ def cmd_demo(args) -> int:
     if args.scale != 1.0:
         mission = scaled(mission, args.scale)
         check_budget(mission, f"{args.mission} with --scale {args.scale:g}")
-    from gcs_planner.demo import run_demo
+    from gcs_planner.live.demo import run_demo
 
     out = Path(args.out)
     print(f"demo: {mission.name}, {len(mission.uavs)} UAVs, {mission.steps} steps, "
@@ -302,8 +302,8 @@ def cmd_demo(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    from gcs_planner.replay import read_log, record_of, redecide, tracks_xy
-    from gcs_planner.summary import format_summary, summarize
+    from gcs_planner.offline.replay import read_log, record_of, redecide, tracks_xy
+    from gcs_planner.report.summary import format_summary, summarize
 
     mission = load_mission(args.mission) if args.mission else None
     timeline = read_log(args.log, progress=_log_progress(args.log))
@@ -330,7 +330,7 @@ def cmd_replay(args) -> int:
     if args.json:
         print(f"summary: {_write_json(args.json, summary)}")
     if args.plot:
-        from gcs_planner.plots import write_figures
+        from gcs_planner.report.plots import write_figures
 
         for p in write_figures(args.plot, record=record, summary=summary, truth=truth):
             print(f"figure: {p}")
@@ -345,7 +345,7 @@ def cmd_replay(args) -> int:
             print(f"redecide: {result.divergence} (after {result.decisions - 1} agreeing)")
             code = 1
     if args.out:
-        from gcs_planner.replay_out import play
+        from gcs_planner.live.playback import play
 
         play(args.log, args.out, args.speed)
     if args.view:
@@ -678,6 +678,3 @@ def main(argv: list[str] | None = None) -> int:
         print("gcs-planner: interrupted", file=sys.stderr)
         return 130
 
-
-if __name__ == "__main__":
-    sys.exit(main())

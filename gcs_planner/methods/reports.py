@@ -7,7 +7,7 @@ float32 radii), so both feed the agents bit-identical observations.
 
 from __future__ import annotations
 
-from gcs_planner.acoapf.agent import KnownThreat, Observation
+from gcs_planner.methods.acoapf.agent import KnownThreat, Observation
 from swarm_common.geo import LatLon
 from swarm_common.grid import Cell, GridFrame
 

@@ -11,9 +11,9 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from gcs_planner.runtime import GCS_SYSID
-from gcs_planner.tlog import TlogReader
-from gcs_planner.transport import open_link
+from gcs_planner.live.transport import open_link
+from gcs_planner.offline.tlog import TlogReader
+from swarm_common.ardupilot import GCS_SYSID
 
 __all__ = ["play"]
 
