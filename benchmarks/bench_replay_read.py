@@ -30,7 +30,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from gcs_planner import replay  # noqa: E402
+from gcs_planner.offline import replay  # noqa: E402
 from gcs_planner.offline.tlog import PLAUSIBLE, TlogReader, TlogWriter  # noqa: E402
 from swarm_common.mission import load_mission  # noqa: E402
 from swarm_loopback import run_lockstep  # noqa: E402

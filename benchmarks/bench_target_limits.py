@@ -27,6 +27,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import gcs_planner.methods.registry as registry  # noqa: E402
 import gcs_planner.offline.headless as headless  # noqa: E402
 import swarm_common.world as world_mod  # noqa: E402
 from gcs_planner.methods.sweep import SweepAgent  # noqa: E402
@@ -69,12 +70,12 @@ def _told_the_truth(truth: np.ndarray):
                               self.sweep.target_weight) * w
             return cover, target
 
-    original = headless.SweepAgent
-    headless.SweepAgent = TruthSweep
+    original = registry.SweepAgent
+    registry.SweepAgent = TruthSweep
     try:
         yield
     finally:
-        headless.SweepAgent = original
+        registry.SweepAgent = original
 
 
 def fusion(mission, seeds) -> tuple[float, float, float]:

@@ -1,7 +1,9 @@
-"""The simulator's world: ground truth, the seeded search sensor, threat discovery, incursions.
+"""The world model: ground truth, the seeded search sensor, threat discovery, incursions.
 
-Pure: no I/O, no clock; randomness comes in as a numpy Generator. It imports nothing from
-`gcs_planner`.
+Shared by the simulator (its vehicles' sensors) and the planner's headless run (which flies
+its agents against the same world without MAVLink); the live planner never reads it. Pure:
+no I/O, no clock; randomness comes in as a numpy Generator. It imports only
+`swarm_common`.
 
 Sensor model (the paper's, Section 2.1): a scan taken at cell s looks at every cell whose
 centre lies within R of s's centre (`swarm_common.grid.footprint_offsets`); each such cell

@@ -141,7 +141,7 @@ def test_every_module_is_in_a_known_room():
      "gcs_planner.offline -> gcs_planner.live"),
     ("vehicle_sim/world.py", "import gcs_planner.methods.acoapf.agent",
      "vehicle_sim -> gcs_planner.methods"),
-    ("swarm_common/mission.py", "from swarm_loopback import run_lockstep",
+    ("swarm_common/mission/load.py", "from swarm_loopback import run_lockstep",
      "swarm_common -> swarm_loopback"),
 ])
 def test_a_forbidden_import_added_to_the_project_is_caught(rel, line, arrow):

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from gcs_planner.live.protocol.vehicle import GUIDED, State, VehicleLink
+from gcs_planner.live.protocol.sequence import GUIDED
+from gcs_planner.live.protocol.vehicle import State, VehicleLink
 from swarm_common.dialect import mavlink
 
 ML = mavlink()

@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 import yaml
 
-from gcs_planner.offline.replay import read_log, record_of, redecide, tracks_xy
+from gcs_planner.offline.redecide import redecide
+from gcs_planner.offline.replay import read_log, record_of, tracks_xy
 from gcs_planner.offline.tlog import TlogWriter
 from gcs_planner.report.summary import summarize
 from swarm_common.mission import dump_mission, mission_to_dict

@@ -8,7 +8,8 @@ import pytest
 
 from gcs_planner import cli
 from gcs_planner.live.resume import check_log, resume
-from gcs_planner.offline.replay import LogError, read_log, record_of, redecide
+from gcs_planner.offline.redecide import redecide
+from gcs_planner.offline.replay import LogError, read_log, record_of
 from gcs_planner.offline.tlog import TlogWriter
 from swarm_loopback import EPOCH, run_lockstep
 from vehicle_sim.fleet import Fleet

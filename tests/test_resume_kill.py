@@ -19,7 +19,8 @@ import pytest
 
 from gcs_planner.live.transport import open_link
 from gcs_planner.offline.headless import simulate
-from gcs_planner.offline.replay import read_log, redecide
+from gcs_planner.offline.redecide import redecide
+from gcs_planner.offline.replay import read_log
 from gcs_planner.report.summary import SUMMARY_KEYS
 from swarm_common.mission import dump_mission
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import pytest
 
 from gcs_planner import cli
+from gcs_planner.cli.live import finish_live
 from gcs_planner.live.protocol.vehicle import State
 from swarm_common.dialect import mavlink, new_codec
 from swarm_loopback import EPOCH, run_lockstep
@@ -106,10 +107,10 @@ def test_exit_code_3_when_a_search_was_not_completed(small_mission, capsys):
         wall_seconds = sim_seconds = 1.0
 
     args = argparse.Namespace(json=None, plot=None, tlog=None)
-    assert cli._finish_live(args, small_mission, Result) == cli.EXIT_INCOMPLETE == 3
+    assert finish_live(args, small_mission, Result) == cli.EXIT_INCOMPLETE == 3
     assert "not completed: UAV 2 lost" in capsys.readouterr().out
     undisturbed = run_lockstep(small_mission, 1)
     assert undisturbed.runtime.completed
     assert not any("TAKEN OVER" in line or "did not send" in line for line in undisturbed.log)
     Result.runtime = undisturbed.runtime
-    assert cli._finish_live(args, small_mission, Result) == 0
+    assert finish_live(args, small_mission, Result) == 0

@@ -7,16 +7,17 @@ SIGINT or SIGTERM, close everything, exit 0. A bad mission or bad usage exits 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import signal
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 from swarm_common import SwarmError
 from swarm_common.mission import MissionError, load_mission
 from vehicle_sim import SimError
 
-__all__ = ["build_parser", "main"]
+__all__ = ["build_parser", "main", "stop_on_signals"]
 
 EXAMPLES = """\
 examples:
@@ -63,6 +64,27 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@contextlib.contextmanager
+def stop_on_signals() -> Iterator[Callable[[], bool]]:
+    """While the block runs, SIGINT and SIGTERM only raise a flag; yields the test of it.
+
+    A command that runs until interrupted polls the test between steps and winds down
+    cleanly (closes its links, prints its counts, exits 0); the previous handlers come back
+    when the block ends. `vehicle-sim` and `vehicle-sim payload` both run this way.
+    """
+    stop = {"signal": None}
+
+    def on_signal(signum: int, frame: object) -> None:
+        stop["signal"] = signum
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield lambda: stop["signal"] is not None
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["payload"]:  # `vehicle-sim payload ...`: the search payload on its own
@@ -96,29 +118,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"vehicle-sim: cannot open a link: {exc}", file=sys.stderr)
         return 1
 
-    stop = {"signal": None}
-
-    def on_signal(signum: int, frame: object) -> None:
-        stop["signal"] = signum
-
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    runner = Runner(fleet, links, speedup=args.speedup)
-    wall0 = time.monotonic()
-    try:
-        for link in links:
-            host, port = link.local_address
-            verb = "sends to" if link.endpoint.kind == "udpout" else "listens on"
-            shared = ", shared by all vehicles" if link.shared else ""
-            for v in link.vehicles:
-                print(f"vehicle-sim: sysid {v.sysid} {verb} {link.endpoint} "
-                      f"(local {host}:{port}{shared})", flush=True)
-        print(f"vehicle-sim: mission {mission.name!r}, seed {args.seed}, "
-              f"{args.speedup:g}x real time; Ctrl-C to stop", flush=True)
-        runner.run(lambda: stop["signal"] is not None)
-    finally:
-        runner.close()
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+    with stop_on_signals() as stopped:
+        runner = Runner(fleet, links, speedup=args.speedup)
+        wall0 = time.monotonic()
+        try:
+            for link in links:
+                host, port = link.local_address
+                verb = "sends to" if link.endpoint.kind == "udpout" else "listens on"
+                shared = ", shared by all vehicles" if link.shared else ""
+                for v in link.vehicles:
+                    print(f"vehicle-sim: sysid {v.sysid} {verb} {link.endpoint} "
+                          f"(local {host}:{port}{shared})", flush=True)
+            print(f"vehicle-sim: mission {mission.name!r}, seed {args.seed}, "
+                  f"{args.speedup:g}x real time; Ctrl-C to stop", flush=True)
+            runner.run(stopped)
+        finally:
+            runner.close()
     wall_s = time.monotonic() - wall0
     sim_s = runner.sim_done() - runner.start_sim
     print(f"vehicle-sim: stopped after {sim_s:.1f} s of simulated time in {wall_s:.1f} s "

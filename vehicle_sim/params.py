@@ -96,69 +96,86 @@ class ParamStore:
         return SetResult.OK
 
 
-def _p(name: str, kind: int, default: float, lo: float, hi: float, doc: str,
-       read_only: bool = False) -> ParamSpec:
-    return ParamSpec(name=name, kind=kind, default=default, lo=lo, hi=hi, doc=doc,
-                     read_only=read_only)
+# The table, in PARAM_VALUE's param_index order: name, MAVLink type, default, range, what it
+# does. A default of None is the mission's (`_mission_defaults`), in ArduPilot's units.
+_Row = tuple[str, int, float | None, float, float, str]
+
+_AUTOPILOT: tuple[_Row, ...] = (
+    ("SYSID_THISMAV", INT16, None, 1, 255,
+     "this vehicle's system id; as on ArduPilot it takes effect at the next boot"),
+    ("SYSID_MYGCS", INT16, 255, 1, 255,
+     "system id of the ground station whose heartbeats count for the GCS failsafe"),
+    ("ARMING_CHECK", INT32, 1, 0, 2**31 - 1,
+     "pre-arm checks: 1 all, 0 none but the mandatory ones (position for GUIDED)"),
+    ("WPNAV_SPEED", REAL32, None, 10, 2000, "cm/s, horizontal speed in GUIDED, RTL and LOITER"),
+    ("WPNAV_ACCEL", REAL32, None, 50, 500, "cm/s/s, horizontal acceleration"),
+    ("WPNAV_SPEED_UP", REAL32, None, 10, 1000, "cm/s, climb speed"),
+    ("WPNAV_SPEED_DN", REAL32, None, 10, 500, "cm/s, descent speed"),
+    ("WPNAV_ACCEL_Z", REAL32, 100, 50, 500, "cm/s/s, vertical acceleration"),
+    ("RTL_ALT", INT32, None, 200, 300000,
+     "cm above home RTL climbs to before returning, if lower"),
+    ("RTL_ALT_FINAL", INT16, 0, 0, 1000, "cm above home RTL descends to at home; 0 = land"),
+    ("RTL_CONE_SLOPE", REAL32, 3.0, 0, 10,
+     "RTL climbs no higher than this times the distance home (< 0.5 disables)"),
+    ("RTL_SPEED", INT16, 0, 0, 2000, "cm/s on the way home; 0 = WPNAV_SPEED"),
+    ("RTL_LOIT_TIME", INT32, 5000, 0, 60000, "ms RTL hovers above home before landing"),
+    ("LAND_SPEED", INT16, None, 30, 200, "cm/s descent in the final stage of a landing"),
+    ("LAND_SPEED_HIGH", INT16, 0, 0, 2500, "cm/s descent above LAND_ALT_LOW; 0 = WPNAV_SPEED_DN"),
+    ("LAND_ALT_LOW", INT16, 1000, 100, 10000,
+     "cm above ground where a landing slows to LAND_SPEED"),
+    ("FS_GCS_ENABLE", INT8, 0, 0, 7,
+     "GCS failsafe: 0 off, 1 RTL, 3 SmartRTL or RTL, 4 SmartRTL or LAND, 5 LAND, "
+     "6 auto DO_LAND_START or RTL, 7 BRAKE or LAND"),
+    ("FS_GCS_TIMEOUT", REAL32, 5.0, 2, 120, "s without a GCS heartbeat before failsafe"),
+    ("DISARM_DELAY", INT8, 10, 0, 127,
+     "s after which an armed, landed vehicle disarms itself; 0 = never"),
+    ("GUID_TIMEOUT", REAL32, 3.0, 0.1, 5,
+     "s a GUIDED velocity target is flown without an update before the vehicle stops"),
+    ("FENCE_ENABLE", INT8, 0, 0, 1, "geofence: 1 checks the fences of FENCE_TYPE"),
+    ("FENCE_TYPE", INT8, 7, 0, 15,
+     "fences checked (bits): 1 max altitude, 2 circle around home, 4 polygon fences "
+     "(the uploaded inclusion and exclusion polygons and circles)"),
+    ("FENCE_ACTION", INT8, 1, 0, 5,
+     "on a breach: 0 report only, 1 RTL or LAND, 2 LAND, 3 SmartRTL or RTL or LAND, "
+     "4 BRAKE or LAND, 5 SmartRTL or LAND (SmartRTL is not simulated)"),
+    ("FENCE_ALT_MAX", REAL32, 100.0, 10, 1000, "m above home, the altitude fence"),
+    ("FENCE_RADIUS", REAL32, 300.0, 30, 10000, "m from home, the circle fence"),
+    ("FENCE_MARGIN", REAL32, 2.0, 1, 10,
+     "m; ArduCopter's avoidance keeps this far inside (no avoidance here)"),
+)
+
+# The sensor's own parameters, after the autopilot's: read-only, every default the mission's.
+_SENSOR: tuple[_Row, ...] = (
+    ("SRCH_RADIUS", REAL32, None, 0, 1e9, "m, sensor radius R (mission sensor.radius)"),
+    ("SRCH_TRIG_RAD", REAL32, None, 0, 1e9, "m from a cell centre within which a scan is taken"),
+    ("SRCH_MIN_ALT", REAL32, None, 0, 1e9, "m above home below which the sensor does not scan"),
+)
+
+
+def _mission_defaults(mission: Mission, uav: Uav) -> dict[str, float]:
+    """The defaults the mission sets (the table's None), converted to ArduPilot's units."""
+    v = mission.vehicle
+    descent = v.descent_rate if v.descent_rate is not None else v.climb_rate
+    return {
+        "SYSID_THISMAV": uav.sysid,
+        "WPNAV_SPEED": round(v.speed * 100.0, 3),
+        "WPNAV_ACCEL": round(v.accel * 100.0, 3),
+        "WPNAV_SPEED_UP": round(v.climb_rate * 100.0, 3),
+        "WPNAV_SPEED_DN": round(descent * 100.0, 3),
+        "RTL_ALT": round(v.rtl_altitude * 100.0),
+        "LAND_SPEED": round(v.land_speed * 100.0),
+        "SRCH_RADIUS": mission.sensor.radius,
+        "SRCH_TRIG_RAD": mission.trigger_radius,
+        "SRCH_MIN_ALT": mission.scan_min_altitude,
+    }
 
 
 def vehicle_params(mission: Mission, uav: Uav) -> ParamStore:
     """The parameter set of one simulated vehicle of `mission`."""
-    v = mission.vehicle
-    descent = v.descent_rate if v.descent_rate is not None else v.climb_rate
+    given = _mission_defaults(mission, uav)
     return ParamStore([
-        _p("SYSID_THISMAV", INT16, uav.sysid, 1, 255,
-           "this vehicle's system id; as on ArduPilot it takes effect at the next boot"),
-        _p("SYSID_MYGCS", INT16, 255, 1, 255,
-           "system id of the ground station whose heartbeats count for the GCS failsafe"),
-        _p("ARMING_CHECK", INT32, 1, 0, 2**31 - 1,
-           "pre-arm checks: 1 all, 0 none but the mandatory ones (position for GUIDED)"),
-        _p("WPNAV_SPEED", REAL32, round(v.speed * 100.0, 3), 10, 2000,
-           "cm/s, horizontal speed in GUIDED, RTL and LOITER"),
-        _p("WPNAV_ACCEL", REAL32, round(v.accel * 100.0, 3), 50, 500,
-           "cm/s/s, horizontal acceleration"),
-        _p("WPNAV_SPEED_UP", REAL32, round(v.climb_rate * 100.0, 3), 10, 1000,
-           "cm/s, climb speed"),
-        _p("WPNAV_SPEED_DN", REAL32, round(descent * 100.0, 3), 10, 500,
-           "cm/s, descent speed"),
-        _p("WPNAV_ACCEL_Z", REAL32, 100, 50, 500, "cm/s/s, vertical acceleration"),
-        _p("RTL_ALT", INT32, round(v.rtl_altitude * 100.0), 200, 300000,
-           "cm above home RTL climbs to before returning, if lower"),
-        _p("RTL_ALT_FINAL", INT16, 0, 0, 1000,
-           "cm above home RTL descends to at home; 0 = land"),
-        _p("RTL_CONE_SLOPE", REAL32, 3.0, 0, 10,
-           "RTL climbs no higher than this times the distance home (< 0.5 disables)"),
-        _p("RTL_SPEED", INT16, 0, 0, 2000, "cm/s on the way home; 0 = WPNAV_SPEED"),
-        _p("RTL_LOIT_TIME", INT32, 5000, 0, 60000, "ms RTL hovers above home before landing"),
-        _p("LAND_SPEED", INT16, round(v.land_speed * 100.0), 30, 200,
-           "cm/s descent in the final stage of a landing"),
-        _p("LAND_SPEED_HIGH", INT16, 0, 0, 2500,
-           "cm/s descent above LAND_ALT_LOW; 0 = WPNAV_SPEED_DN"),
-        _p("LAND_ALT_LOW", INT16, 1000, 100, 10000,
-           "cm above ground where a landing slows to LAND_SPEED"),
-        _p("FS_GCS_ENABLE", INT8, 0, 0, 7,
-           "GCS failsafe: 0 off, 1 RTL, 3 SmartRTL or RTL, 4 SmartRTL or LAND, 5 LAND, "
-           "6 auto DO_LAND_START or RTL, 7 BRAKE or LAND"),
-        _p("FS_GCS_TIMEOUT", REAL32, 5.0, 2, 120, "s without a GCS heartbeat before failsafe"),
-        _p("DISARM_DELAY", INT8, 10, 0, 127,
-           "s after which an armed, landed vehicle disarms itself; 0 = never"),
-        _p("GUID_TIMEOUT", REAL32, 3.0, 0.1, 5,
-           "s a GUIDED velocity target is flown without an update before the vehicle stops"),
-        _p("FENCE_ENABLE", INT8, 0, 0, 1, "geofence: 1 checks the fences of FENCE_TYPE"),
-        _p("FENCE_TYPE", INT8, 7, 0, 15,
-           "fences checked (bits): 1 max altitude, 2 circle around home, 4 polygon fences "
-           "(the uploaded inclusion and exclusion polygons and circles)"),
-        _p("FENCE_ACTION", INT8, 1, 0, 5,
-           "on a breach: 0 report only, 1 RTL or LAND, 2 LAND, 3 SmartRTL or RTL or LAND, "
-           "4 BRAKE or LAND, 5 SmartRTL or LAND (SmartRTL is not simulated)"),
-        _p("FENCE_ALT_MAX", REAL32, 100.0, 10, 1000, "m above home, the altitude fence"),
-        _p("FENCE_RADIUS", REAL32, 300.0, 30, 10000, "m from home, the circle fence"),
-        _p("FENCE_MARGIN", REAL32, 2.0, 1, 10,
-           "m; ArduCopter's avoidance keeps this far inside (no avoidance here)"),
-        _p("SRCH_RADIUS", REAL32, mission.sensor.radius, 0, 1e9,
-           "m, sensor radius R (mission sensor.radius)", read_only=True),
-        _p("SRCH_TRIG_RAD", REAL32, mission.trigger_radius, 0, 1e9,
-           "m from a cell centre within which a scan is taken", read_only=True),
-        _p("SRCH_MIN_ALT", REAL32, mission.scan_min_altitude, 0, 1e9,
-           "m above home below which the sensor does not scan", read_only=True),
+        ParamSpec(name=name, kind=kind, default=given[name] if default is None else default,
+                  lo=lo, hi=hi, doc=doc, read_only=read_only)
+        for rows, read_only in ((_AUTOPILOT, False), (_SENSOR, True))
+        for name, kind, default, lo, hi, doc in rows
     ])

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import select
-import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -23,6 +22,7 @@ from collections.abc import Sequence
 from swarm_common import SwarmError
 from swarm_common.links import read_pending
 from swarm_common.mission import load_mission
+from vehicle_sim.cli import stop_on_signals
 
 __all__ = ["main"]
 
@@ -110,13 +110,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SwarmError as exc:  # a bad mission or key file
         print(f"vehicle-sim payload: {exc}", file=sys.stderr)
         return 2
-    stop = {"signal": None}
-
-    def on_signal(signum: int, frame: object) -> None:
-        stop["signal"] = signum
-
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with stop_on_signals() as stopped:
         try:
             gcs = _Conn(args.gcs, 0.0)
             autopilot = _Conn(args.autopilot, args.connect_timeout)
@@ -125,7 +119,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 1
         print(f"vehicle-sim payload: sysid {args.sysid} component {payload.compid}: "
               f"autopilot {args.autopilot} <-> gcs {args.gcs}", flush=True)
-        while stop["signal"] is None:
+        while not stopped():
             fds = [fd for fd in (autopilot.fileno(), gcs.fileno()) if fd is not None]
             if fds:
                 select.select(fds, [], [], 0.01)
@@ -143,9 +137,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                 autopilot.send(data)
         autopilot.close()
         gcs.close()
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
     print(f"vehicle-sim payload: stopped; {payload.forwarded['to_gcs']} packets to the gcs, "
           f"{payload.forwarded['to_autopilot']} to the autopilot, {payload.scans_taken} scans "
           f"({payload.resends} resent, {payload.reports_dropped} report datagrams dropped), "

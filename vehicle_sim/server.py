@@ -29,8 +29,9 @@ import socket
 import sys
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 from vehicle_sim import SimError
 from vehicle_sim.autopilot import TICK, SimVehicle
@@ -75,41 +76,63 @@ def parse_url(url: str) -> Endpoint:
 
 
 @dataclass
-class Link:
-    """One UDP socket and the vehicles behind it."""
+class _SocketLink:
+    """What the UDP and the TCP link share: an IPv4 socket of `_kind`, set up by `_open` (and
+    closed again if that fails), and the vehicles behind it."""
+
+    _kind: ClassVar[int]
 
     endpoint: Endpoint
     vehicles: list[SimVehicle]
     shared: bool
     sock: socket.socket = field(init=False)
-    peer: tuple[str, int] | None = field(init=False, default=None)
-    peer_heard: float = field(init=False, default=0.0)  # monotonic time the peer last spoke
 
     def __post_init__(self) -> None:
-        ep = self.endpoint
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock = socket.socket(socket.AF_INET, self._kind)
         try:
-            self.sock.setblocking(False)
-            if ep.kind == "udpin":
-                self.sock.bind((ep.host, ep.port))
-            else:
-                self.peer = (socket.gethostbyname(ep.host), ep.port)
-                local = "127.0.0.1" if self.peer[0].startswith("127.") else ""
-                self.sock.bind((local, 0))
+            self._open()
         except OSError:
             self.sock.close()
             raise
+
+    def _open(self) -> None:
+        """Bind the new socket (and the like)."""
+        raise NotImplementedError
 
     @property
     def local_address(self) -> tuple[str, int]:
         return self.sock.getsockname()
 
-    def deliver(self, data: bytes, now: float) -> None:
+    def _deliver(self, data: bytes, now: float, link: Hashable) -> None:
+        """Hand `data` to every vehicle, as heard on `link` (each link has its own parser)."""
         for v in self.vehicles:
             try:
-                v.receive(data, now, SHARED_LINK if self.shared else OWN_LINK)
+                v.receive(data, now, link)
             except Exception:  # a bug, not bad input: report it and keep flying
                 traceback.print_exc(file=sys.stderr)
+
+
+@dataclass
+class Link(_SocketLink):
+    """One UDP socket and the vehicles behind it."""
+
+    _kind = socket.SOCK_DGRAM
+
+    peer: tuple[str, int] | None = field(init=False, default=None)
+    peer_heard: float = field(init=False, default=0.0)  # monotonic time the peer last spoke
+
+    def _open(self) -> None:
+        ep = self.endpoint
+        self.sock.setblocking(False)
+        if ep.kind == "udpin":
+            self.sock.bind((ep.host, ep.port))
+        else:
+            self.peer = (socket.gethostbyname(ep.host), ep.port)
+            local = "127.0.0.1" if self.peer[0].startswith("127.") else ""
+            self.sock.bind((local, 0))
+
+    def deliver(self, data: bytes, now: float) -> None:
+        self._deliver(data, now, SHARED_LINK if self.shared else OWN_LINK)
 
     def read(self, now: float) -> int:
         """Deliver the datagrams waiting on the socket; how many there were."""
@@ -153,32 +176,21 @@ MAX_CLIENT_BACKLOG = 1 << 20  # bytes queued for a TCP client that does not read
 
 
 @dataclass
-class TcpLink:
+class TcpLink(_SocketLink):
     """A listening TCP socket, as SITL's SERIAL0 (`tcpin:`): every client that connects gets
     everything the vehicles send, and what each client sends goes to the vehicles (each
     client with its own parser, a byte stream). A client that goes away, or stops reading
     for 1 MiB, is dropped; others may connect at any time."""
 
-    endpoint: Endpoint
-    vehicles: list[SimVehicle]
-    shared: bool
-    sock: socket.socket = field(init=False)
+    _kind = socket.SOCK_STREAM
+
     clients: dict[int, tuple[socket.socket, bytearray]] = field(init=False, default_factory=dict)
 
-    def __post_init__(self) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        try:
-            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            self.sock.bind((self.endpoint.host, self.endpoint.port))
-            self.sock.listen(4)
-            self.sock.setblocking(False)
-        except OSError:
-            self.sock.close()
-            raise
-
-    @property
-    def local_address(self) -> tuple[str, int]:
-        return self.sock.getsockname()
+    def _open(self) -> None:
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self.sock.bind((self.endpoint.host, self.endpoint.port))
+        self.sock.listen(4)
+        self.sock.setblocking(False)
 
     def read(self, now: float) -> int:
         """Accept new clients and deliver what every client sent; how many reads had data."""
@@ -205,11 +217,7 @@ class TcpLink:
                     self._drop(fd)
                     break
                 count += 1
-                for v in self.vehicles:
-                    try:
-                        v.receive(data, now, ("tcp", self.endpoint.port, fd))
-                    except Exception:  # a bug, not bad input: report it and keep flying
-                        traceback.print_exc(file=sys.stderr)
+                self._deliver(data, now, ("tcp", self.endpoint.port, fd))
         return count
 
     def _drop(self, fd: int) -> None:

@@ -43,7 +43,7 @@ from gcs_planner.live.simulator import simulator_command
 __all__ = ["ENV_BINARY", "IN_NETNS_ENV", "Sitl", "SitlFleet", "find_arducopter", "in_netns",
            "launch_home", "lo_up", "netns_argv", "sitl_ports"]
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
+REPO_ROOT = Path(__file__).resolve().parents[2]
 ENV_BINARY = "ARDUCOPTER_SITL"
 IN_NETNS_ENV = "ACOAPF_IN_NETNS"  # set by `exec` inside the namespace it made
 

@@ -10,7 +10,7 @@ Two sources give frames of one shape, so one page draws both:
   costs little even with 100 vehicles.
 - `ReplayState.frame(t, ...)` rebuilds the same frame at any time of a mission log (a
   `replay.Timeline`), from the log alone; with the mission file, also each UAV's maps, from
-  fresh agents fed the logged scans (`replay.Rerun`, as `--redecide` does).
+  fresh agents fed the logged scans (`redecide.Rerun`, as `--redecide` does).
 
 Every frame is whole (a page that connects late, or that missed frames, has everything).
 Fields: `kind` (live or replay), `mission` (name, cols, rows, cell_size, steps, case, method,
@@ -24,11 +24,12 @@ the cols x rows mask, index i * rows + j), `threats` ([x, y, radius] in mission 
 degrees from north, state, mode, step, cell, target, trail), `rules` (decisions per rule),
 `links` (name, rx, tx, lost, garbage), `maps` (per chosen UAV: its target-probability and
 pheromone maps as base64 bytes 0..255), `final` (the summary's figures once the run is over).
+The pieces both sources build a frame of (packed masks, scaled maps, headings, the coverage
+grown scan by scan) are in `frames`.
 """
 
 from __future__ import annotations
 
-import base64
 import bisect
 import math
 from collections import Counter, deque
@@ -37,55 +38,23 @@ import numpy as np
 
 from gcs_planner.methods.acoapf.agent import Rule
 from gcs_planner.report.summary import coverage_curve
+from gcs_planner.view.frames import (
+    RULE_NAMES,
+    TRAIL,
+    Coverage,
+    heading_of,
+    mission_info,
+    packed_bits,
+    scaled_bytes,
+    scored,
+    target_cells,
+)
 from swarm_common import SwarmError
 from swarm_common.geo import LatLon
-from swarm_common.grid import GridFrame, footprint_offsets
+from swarm_common.grid import GridFrame
 from swarm_common.mission import Mission, Truth
 
 __all__ = ["LiveState", "ReplayState", "spread_of_bench"]
-
-RULE_NAMES = {int(Rule.HEURISTIC): "heuristic", int(Rule.DETERMINISTIC): "deterministic",
-              int(Rule.ESCAPE): "escape", int(Rule.HOLD): "hold"}
-TRAIL = 80  # trail points per vehicle
-
-
-def _bits(mask: np.ndarray) -> str:
-    return base64.b64encode(np.packbits(mask.ravel())).decode()
-
-
-def _bytes(values: np.ndarray, lo: float, hi: float) -> str:
-    scaled = np.clip((values - lo) / (hi - lo if hi > lo else 1.0), 0.0, 1.0) * 255.0
-    return base64.b64encode(np.rint(scaled).astype(np.uint8).ravel()).decode()
-
-
-def _heading(trail) -> float | None:
-    """Direction of the last move along a trail, degrees clockwise from north."""
-    n = len(trail)
-    if n < 2:
-        return None
-    x1, y1 = trail[-1]
-    for k in range(2, min(n, 8) + 1):  # a deque is cheap to index at its ends only
-        x0, y0 = trail[-k]
-        if math.hypot(x1 - x0, y1 - y0) > 1.0:
-            return math.degrees(math.atan2(x1 - x0, y1 - y0)) % 360.0
-    return None
-
-
-def _target_cells(truth: Truth | None, cell_size: float) -> set | None:
-    if truth is None:
-        return None
-    return {(math.floor(t.x / cell_size), math.floor(t.y / cell_size)) for t in truth.targets}
-
-
-def _scored(cells, targets: set | None) -> list:
-    return [[int(c[0]), int(c[1]), None if targets is None else tuple(c) in targets]
-            for c in sorted({tuple(c) for c in cells})]
-
-
-def _mission_info(name: str, cols: int, rows: int, cell_size: float, steps: int, case: int,
-                  uavs, method: str) -> dict:
-    return {"name": name, "cols": cols, "rows": rows, "cell_size": cell_size, "steps": steps,
-            "case": case, "method": method, "uavs": sorted(int(u) for u in uavs)}
 
 
 # the row labels `gcs-planner bench` gives each search method
@@ -117,33 +86,6 @@ def spread_of_bench(data: dict, mission: Mission, source: str = "bench JSON") ->
                                                 else np.zeros(n))]}
 
 
-class _Coverage:
-    """The searched mask and coverage curve, grown scan by scan (as `summary` counts them)."""
-
-    def __init__(self, cols: int, rows: int, cell_size: float):
-        self.cols, self.rows, self.cell_size = cols, rows, cell_size
-        self.seen = np.zeros((cols, rows), dtype=bool)
-        self.count = 0
-        self.curve: list[float] = []
-        self._offsets: dict[float, tuple[np.ndarray, np.ndarray]] = {}
-
-    def add(self, step: int, cell, radius: float) -> None:
-        if radius not in self._offsets:
-            self._offsets[radius] = footprint_offsets(radius, self.cell_size)
-        oi, oj = self._offsets[radius]
-        i, j = oi + cell[0], oj + cell[1]
-        keep = (i >= 0) & (i < self.cols) & (j >= 0) & (j < self.rows)
-        i, j = i[keep], j[keep]
-        new = ~self.seen[i, j]
-        self.count += int(np.count_nonzero(new))
-        self.seen[i[new], j[new]] = True
-        while len(self.curve) <= step:
-            self.curve.append(self.curve[-1] if self.curve else 0.0)
-        value = self.count / self.seen.size
-        for k in range(step, len(self.curve)):
-            self.curve[k] = value
-
-
 class LiveState:
     """Frames of a running `Runtime` (call `frame` from the loop that owns the runtime)."""
 
@@ -152,15 +94,15 @@ class LiveState:
         self.mission = mission
         self.grid = GridFrame(mission.grid, mission.origin)
         self.spread = spread
-        self._targets = _target_cells(truth, mission.grid.cell_size)
+        self._targets = target_cells(truth, mission.grid.cell_size)
         self._trails: dict[int, deque] = {}
-        self._coverage = _Coverage(mission.grid.cols, mission.grid.rows, mission.grid.cell_size)
+        self._coverage = Coverage(mission.grid.cols, mission.grid.rows, mission.grid.cell_size)
         self._scans = 0
         self._heading: dict[int, float] = {}
         self._at: dict[int, tuple[float, float]] = {}
-        self._info = _mission_info(mission.name, mission.grid.cols, mission.grid.rows,
-                                   mission.grid.cell_size, mission.steps, mission.case,
-                                   [u.sysid for u in mission.uavs], mission.method)
+        self._info = mission_info(mission.name, mission.grid.cols, mission.grid.rows,
+                                  mission.grid.cell_size, mission.steps, mission.case,
+                                  [u.sysid for u in mission.uavs], mission.method)
 
     def update(self, runtime) -> None:
         """Take in what changed since the last call: new scans, each vehicle's position."""
@@ -179,7 +121,7 @@ class LiveState:
             trail = self._trails.setdefault(sysid, deque(maxlen=TRAIL))
             if not trail or math.hypot(x - trail[-1][0], y - trail[-1][1]) > 1.0:
                 trail.append([x, y])
-                h = _heading(trail)
+                h = heading_of(trail)
                 if h is not None:
                     self._heading[sysid] = h
 
@@ -222,19 +164,19 @@ class LiveState:
             tpm, pher = getattr(agent, "tpm", None), getattr(agent, "pheromone", None)
             if tpm is None or pher is None:
                 continue
-            maps[str(sysid)] = {"tpm": _bytes(tpm.full(slot.step), 0.0, 1.0),
-                                "pheromone": _bytes(pher.full(), pher.lo, pher.hi),
+            maps[str(sysid)] = {"tpm": scaled_bytes(tpm.full(slot.step), 0.0, 1.0),
+                                "pheromone": scaled_bytes(pher.full(), pher.lo, pher.hi),
                                 "pheromone_range": [pher.lo, pher.hi]}
         return {
             "kind": "live", "mission": self._info, "t": round(runtime.now - t0, 2),
             "clock": runtime.now,
             "span": None, "step": search.round_step, "coverage": search.coverage(),
             "curve": [round(c, 5) for c in curve], "spread": self.spread,
-            "searched": _bits(self._coverage.seen),
+            "searched": packed_bits(self._coverage.seen),
             "threats": [[round(k.x, 1), round(k.y, 1), round(k.radius, 1)]
                         for _, k in sorted(threats.items())],
-            "confirmed": _scored((c for _, _, c in record.confirmations),
-                                 self._targets if summary is not None else None),
+            "confirmed": scored((c for _, _, c in record.confirmations),
+                                self._targets if summary is not None else None),
             "vehicles": vehicles, "rules": {n: rules.get(n, 0) for n in RULE_NAMES.values()},
             "links": [{"name": k.name, "rx": getattr(k, "rx", 0), "tx": getattr(k, "tx", 0),
                        "lost": getattr(k, "lost", 0), "garbage": k.garbage}
@@ -246,7 +188,8 @@ class ReplayState:
     """Frames of a mission log at any time: `frame(t)`, t in seconds from the log's start."""
 
     def __init__(self, timeline, mission: Mission | None = None, *, spread: dict | None = None):
-        from gcs_planner.offline.replay import Rerun, effective_header, grid_of, record_of
+        from gcs_planner.offline.redecide import Rerun
+        from gcs_planner.offline.replay import effective_header, grid_of, record_of
 
         tl = timeline
         h = effective_header(tl, mission)
@@ -257,10 +200,10 @@ class ReplayState:
         record = record_of(tl, mission)
         self.curve = coverage_curve(record)
         truth = mission.truth if mission is not None else None
-        self._targets = _target_cells(truth, h.cell_size)
+        self._targets = target_cells(truth, h.cell_size)
         sysids = sorted(set(record.vehicles) | set(tl.tracks))
-        self._info = _mission_info(h.name, h.cols, h.rows, h.cell_size, h.steps, h.case, sysids,
-                                   getattr(h, "method", "acoapf"))
+        self._info = mission_info(h.name, h.cols, h.rows, h.cell_size, h.steps, h.case, sysids,
+                                  getattr(h, "method", "acoapf"))
         # the steps in log order: (t, sysid, step, cell, radius, to, rule)
         entries = []
         if tl.journal:
@@ -282,7 +225,7 @@ class ReplayState:
         # the index of the first step whose scan covered each cell: a frame's mask is one test
         big = len(entries) + 1
         self._seen_at = np.full((h.cols, h.rows), big, dtype=np.int64)
-        cover = _Coverage(h.cols, h.rows, h.cell_size)
+        cover = Coverage(h.cols, h.rows, h.cell_size)
         self._rules = []
         self._step_at = []
         rules: Counter = Counter()
@@ -352,7 +295,7 @@ class ReplayState:
                 idx = kept[max(0, n - TRAIL + 1):n]
                 pts = [xy[i] for i in idx] + ([xy[k - 1]] if idx[-1] != k - 1 else [])
                 trail = [[round(float(a), 2), round(float(b), 2)] for a, b in pts]
-                heading = _heading(trail) or 0.0
+                heading = heading_of(trail) or 0.0
         mode, armed = "", False
         modes = self._modes.get(sysid)
         if modes is not None:
@@ -398,8 +341,8 @@ class ReplayState:
             agent = rerun.agents.get(sysid)
             tpm, pher = getattr(agent, "tpm", None), getattr(agent, "pheromone", None)
             if tpm is not None and pher is not None:
-                out[str(sysid)] = {"tpm": _bytes(tpm.full(rerun.steps[sysid]), 0.0, 1.0),
-                                   "pheromone": _bytes(pher.full(), pher.lo, pher.hi),
+                out[str(sysid)] = {"tpm": scaled_bytes(tpm.full(rerun.steps[sysid]), 0.0, 1.0),
+                                   "pheromone": scaled_bytes(pher.full(), pher.lo, pher.hi),
                                    "pheromone_range": [pher.lo, pher.hi]}
         return out
 
@@ -418,8 +361,8 @@ class ReplayState:
             "span": round(self.span, 3), "step": step,
             "coverage": float(np.count_nonzero(mask)) / mask.size,
             "curve": [round(c, 5) for c in self.curve[: step + 1]], "spread": self.spread,
-            "searched": _bits(mask), "threats": threats,
-            "confirmed": _scored((c for _, c in self._confirmed[:k]), self._targets),
+            "searched": packed_bits(mask), "threats": threats,
+            "confirmed": scored((c for _, c in self._confirmed[:k]), self._targets),
             "vehicles": [self._vehicle(s, at) for s in self._info["uavs"]],
             "rules": {name: (self._rules[n - 1].get(name, 0) if n else 0)
                       for name in RULE_NAMES.values()},

@@ -22,7 +22,7 @@ sensor:
 
 steps: 200              # decision steps (paper: 200 iterations)
 case: 2                 # 1: without eta and N_T; 2: full ACOAPF (paper's two cases)
-method: sweep           # our search (gcs_planner/sweep.py); `--case 1|2` flies the paper's rules
+method: sweep           # our search (gcs_planner/methods/sweep/); `--case 1|2` flies the paper's rules
 
 uavs:                   # 10 UAVs (paper). Start points are not given: a launch line along
                         # the southern edge, one per 10 km, heading north, on unsearched ground

@@ -1,5 +1,5 @@
 # A small mission for quick tests and a fast live demo: 3 UAVs over a 2 km x 2 km area of
-# 100 m cells. Fields left out take the defaults documented in swarm_common/mission.py
+# 100 m cells. Fields left out take the defaults documented in swarm_common/mission/
 # (the paper's values and our readings, see missions/paper.yaml).
 name: small
 

@@ -4,35 +4,8 @@ Sans-IO: `VehicleLink.handle(msg, now)` takes a decoded MAVLink message from tha
 `tick(now)` runs timers and retries, and whatever is to be sent is appended to `outbox` as
 message objects (the runtime packs them on the vehicle's link). No socket, no clock.
 
-How it works. The sequence is one table, `SEQUENCE`: each state names the command sent on
-entry (if any), the condition that completes it, the state that follows and how long it may
-take. ArduCopter's documented behaviour drives the conditions:
-
-  CONNECTING   heartbeat seen; streams requested (SET_MESSAGE_INTERVAL), EKF origin asked
-               for (REQUEST_MESSAGE GPS_GLOBAL_ORIGIN) until it comes; done once position
-               and origin are known
-  GUIDED       DO_SET_MODE(custom, 4); done when the heartbeat shows GUIDED
-  WAIT_READY   done when the vehicle reports it can arm (SYS_STATUS pre-arm bit healthy;
-               only a vehicle that does not report that bit: EKF_STATUS_REPORT with a good
-               absolute horizontal position)
-  FAILSAFE     (`planner.gcs_failsafe`, default on) FS_GCS_ENABLE read with
-               PARAM_REQUEST_READ and, if 0 (ArduCopter's default: off), set to 1 (RTL) with
-               PARAM_SET until PARAM_VALUE shows it; FS_GCS_TIMEOUT raised to `gcs_timeout_s`
-               when that is set (sped-up simulators); done when both read back
-  ARMING       COMPONENT_ARM_DISARM(1); done when the heartbeat shows armed
-  TAKEOFF      NAV_TAKEOFF(alt); done when accepted (it fails until the EKF has a position)
-  CLIMBING     done at 95 % of the search altitude
-  SEARCHING    the runtime drives targets; done when the runtime ends this vehicle's search
-  RETURNING    NAV_RETURN_TO_LAUNCH (or NAV_LAND); done once landed and disarmed
-  DONE / LOST / FAILED / TAKEN_OVER  final
-
-Take-overs. From ARMING on, the planner alone asks for modes; so a vehicle that leaves
-GUIDED (or, returning, the end action's mode) without being asked, or disarms, or starts
-landing while searching, was taken over: by its pilot, a failsafe or another ground
-station. It goes to TAKEN_OVER at once and is never commanded again (the runtime reports
-who else was heard); the others carry on. A POSITION_TARGET_LOCAL_NED echo matching none of
-the recent targets this planner sent is reported as another station's target
-(`foreign_targets`).
+The sequence it follows is one table, `SEQUENCE` (`sequence`); what each message from the
+vehicle does, take-overs included, is in `handlers`.
 
 Commands are acknowledged with COMMAND_ACK. No ack within `command_timeout_s`: the same
 command is sent again with the confirmation counter raised. A refusal (DENIED, FAILED,
@@ -43,124 +16,32 @@ flying vehicle is then sent home). A vehicle silent for `heartbeat_timeout_s` is
 
 from __future__ import annotations
 
-import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from gcs_planner.live.protocol.handlers import HANDLERS, MessageHandlers
+from gcs_planner.live.protocol.sequence import (
+    FAILSAFE_MODES,
+    FINAL,
+    GUIDED,
+    MESSAGE_RATES_HZ,
+    SEQUENCE,
+    State,
+    Step,
+    end_confirmed,
+)
 from swarm_common.ardupilot import COPTER_MODES
 from swarm_common.dialect import mavlink
 from swarm_common.geo import LatLon
 from swarm_common.mission import Mission
 
-__all__ = ["SEQUENCE", "State", "VehicleLink"]
+# State, FINAL and SEQUENCE are the sequence's (`sequence`), offered here beside the link
+__all__ = ["FINAL", "SEQUENCE", "State", "VehicleLink"]
 
 ML = mavlink()
 
-GUIDED, LOITER, RTL, LAND = 4, 5, 6, 9
-# what ArduCopter's GCS failsafe switches a flying vehicle to (FS_GCS_ENABLE 1, 3-5, 7): RTL,
-# SMART_RTL, LAND, BRAKE; found in one of them at a resume, the vehicle was sent there by
-# the failsafe of the planner that died, not by another hand (AUTO, FS_GCS_ENABLE 6's
-# DO_LAND_START, runs a mission someone uploaded: taken as another hand's)
-FAILSAFE_MODES = {RTL, 21, LAND, 17}
 POSITION_ONLY = 0x0DF8  # type_mask: use x, y, z only (ArduPilot: "Use Position")
-MESSAGE_RATES_HZ = {  # what the planner asks every vehicle for
-    ML.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 2.0,
-    ML.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 4.0,
-    ML.MAVLINK_MSG_ID_EKF_STATUS_REPORT: 1.0,
-    ML.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
-    ML.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
-    ML.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 2.0,
-}
-_REFUSED = {ML.MAV_RESULT_DENIED, ML.MAV_RESULT_FAILED, ML.MAV_RESULT_TEMPORARILY_REJECTED}
-_RESULTS = {ML.MAV_RESULT_ACCEPTED: "ACCEPTED", ML.MAV_RESULT_TEMPORARILY_REJECTED:
-            "TEMPORARILY_REJECTED", ML.MAV_RESULT_DENIED: "DENIED", ML.MAV_RESULT_UNSUPPORTED:
-            "UNSUPPORTED", ML.MAV_RESULT_FAILED: "FAILED", ML.MAV_RESULT_IN_PROGRESS: "IN_PROGRESS"}
-
-
-class State(enum.Enum):
-    CONNECTING = "connecting"
-    GUIDED = "guided"
-    WAIT_READY = "wait-ready"
-    FAILSAFE = "gcs-failsafe"
-    ARMING = "arming"
-    TAKEOFF = "takeoff"
-    CLIMBING = "climbing"
-    SEARCHING = "searching"
-    RETURNING = "returning"
-    DONE = "done"
-    LOST = "lost"
-    FAILED = "failed"
-    TAKEN_OVER = "taken-over"
-
-
-FINAL = {State.DONE, State.LOST, State.FAILED, State.TAKEN_OVER}
-# the states in which only this planner changes the vehicle's mode or arming
-_OURS = {State.ARMING, State.TAKEOFF, State.CLIMBING, State.SEARCHING, State.RETURNING}
-
-
-@dataclass(frozen=True)
-class Step:
-    """One row of the sequence: command on entry, completion test, next state, time limit."""
-
-    command: Callable[[VehicleLink], tuple[int, tuple[float, ...]]] | None
-    done: Callable[[VehicleLink], bool]
-    next: State
-    timeout: Callable[[VehicleLink], float | None]
-    what: str
-    # what shows an accepted command took effect (default: done); until then it is resent
-    confirmed: Callable[[VehicleLink], bool] | None = None
-
-
-def _set_mode(mode: int):
-    return lambda v: (ML.MAV_CMD_DO_SET_MODE, (ML.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode))
-
-
-def _end_command(v: VehicleLink):
-    if v.end_action == "LAND":
-        return (ML.MAV_CMD_NAV_LAND, (0, 0, 0, 0, 0, 0, 0))
-    if v.end_action == "LOITER":
-        return _set_mode(LOITER)(v)
-    return (ML.MAV_CMD_NAV_RETURN_TO_LAUNCH, ())
-
-
-def _end_done(v: VehicleLink) -> bool:
-    if v.end_action == "LOITER":
-        return v.custom_mode == LOITER
-    return v.landed and not v.armed
-
-
-def _end_confirmed(v: VehicleLink) -> bool:
-    return _end_done(v) or v.custom_mode == {"LAND": LAND, "LOITER": LOITER}.get(v.end_action,
-                                                                                  RTL)
-
-
-SEQUENCE: dict[State, Step] = {
-    State.CONNECTING: Step(None, lambda v: v.local is not None and v.origin is not None,
-                           State.GUIDED, lambda v: v.mission.planner.startup_timeout_s,
-                           "position and EKF origin"),
-    State.GUIDED: Step(_set_mode(GUIDED), lambda v: v.custom_mode == GUIDED, State.WAIT_READY,
-                       lambda v: None, "GUIDED mode"),
-    State.WAIT_READY: Step(None, lambda v: v.ready_to_arm, State.FAILSAFE, lambda v: 120.0,
-                           "ready to arm"),
-    State.FAILSAFE: Step(None, lambda v: v.failsafe_set, State.ARMING,
-                         lambda v: v.mission.planner.command_timeout_s
-                         * (v.mission.planner.command_retries + 2),
-                         "GCS failsafe set (FS_GCS_ENABLE)"),
-    State.ARMING: Step(lambda v: (ML.MAV_CMD_COMPONENT_ARM_DISARM, (1,)), lambda v: v.armed,
-                       State.TAKEOFF, lambda v: None, "arming"),
-    # ArduCopter accepts NAV_TAKEOFF once: a retry after a lost ack is FAILED, so climbing
-    # counts as done too
-    State.TAKEOFF: Step(lambda v: (ML.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, 0, 0, 0, v.altitude)),
-                        lambda v: v.accepted or v.airborne, State.CLIMBING, lambda v: None,
-                        "takeoff"),
-    State.CLIMBING: Step(None, lambda v: v.altitude_agl >= 0.95 * v.altitude, State.SEARCHING,
-                         lambda v: 30.0 + 3.0 * v.altitude / v.climb_rate, "climb"),
-    State.SEARCHING: Step(None, lambda v: v.search_over, State.RETURNING, lambda v: None,
-                          "search"),
-    State.RETURNING: Step(_end_command, _end_done, State.DONE, lambda v: None, "return",
-                          confirmed=_end_confirmed),
-}
 
 
 @dataclass
@@ -175,7 +56,7 @@ class _Pending:
 
 
 @dataclass
-class VehicleLink:
+class VehicleLink(MessageHandlers):
     """The ground station's view of, and conversation with, one vehicle."""
 
     sysid: int
@@ -294,7 +175,7 @@ class VehicleLink:
     @property
     def safe(self) -> bool:
         """Done, out of the search, or shown to have taken its end action (RTL, LOITER ...)."""
-        return self.state in FINAL or (self.state is State.RETURNING and _end_confirmed(self))
+        return self.state in FINAL or (self.state is State.RETURNING and end_confirmed(self))
 
     @property
     def mode_name(self) -> str:
@@ -460,141 +341,11 @@ class VehicleLink:
     def handle(self, msg, now: float) -> None:
         """One message from this vehicle."""
         self.now = now
-        handler = _HANDLERS.get(msg.get_type())
+        handler = HANDLERS.get(msg.get_type())
         if handler is not None:
             handler(self, msg)
-
-    def _on_heartbeat(self, msg) -> None:
-        if self.state is State.LOST:
-            self.log(f"UAV {self.sysid}: heard again after being lost; it stays out of the search")
-            self.state = State.FAILED
-            if msg.base_mode & ML.MAV_MODE_FLAG_SAFETY_ARMED:
-                self.command_once(ML.MAV_CMD_NAV_RETURN_TO_LAUNCH)
-        self.last_heartbeat = self.now
-        self.custom_mode = msg.custom_mode
-        self.armed = bool(msg.base_mode & ML.MAV_MODE_FLAG_SAFETY_ARMED)
-        self.system_status = msg.system_status
-        self._check_takeover()
-
-    def _check_takeover(self) -> None:
-        """Out of the search at once if someone else changed the mode, disarmed or landed it."""
-        if self.state not in _OURS:
-            return
-        why = None
-        if self.state is State.RETURNING:
-            ours = {"LAND": (LAND,), "LOITER": (LOITER,)}.get(self.end_action, (RTL, LAND))
-            if self._end_taken and self.custom_mode not in ours:
-                why = f"left {COPTER_MODES[ours[0]]} for {self.mode_name}"
-            elif self.custom_mode in ours:
-                self._end_taken = True
-        elif self.custom_mode != GUIDED:
-            why = f"left GUIDED for {self.mode_name}"
-        elif self.state is not State.ARMING and not self.armed:
-            why = "disarmed"
-        elif self.state is State.SEARCHING and self.landed_state == ML.MAV_LANDED_STATE_LANDING:
-            why = "landing"
-        if why is None:
-            return
-        text = f" (vehicle said: {self.last_text!r})" if self.last_text else ""
-        self.log(f"UAV {self.sysid}: TAKEN OVER in {self.state.value}: {why}, not asked by "
-                 f"this planner{text}; out of the search, no longer commanded")
-        self.taken_over = why
-        self._enter(State.TAKEN_OVER)
-
-    def _on_ack(self, msg) -> None:
-        p = self.pending
-        result = _RESULTS.get(msg.result, str(msg.result))
-        if p is None or msg.command != p.command:
-            if msg.result != ML.MAV_RESULT_ACCEPTED and msg.command not in (
-                    ML.MAV_CMD_SET_MESSAGE_INTERVAL, ML.MAV_CMD_REQUEST_MESSAGE):
-                self.log(f"UAV {self.sysid}: command {msg.command} {result}")
-            return
-        if msg.result == ML.MAV_RESULT_ACCEPTED:
-            if p.accepted_at is None:
-                p.accepted_at = self.now
-            self.accepted = True
-        elif msg.result == ML.MAV_RESULT_IN_PROGRESS:
-            p.sent_at = self.now
-        elif msg.result in _REFUSED:
-            if p.refused_at is None:
-                text = f": {self.last_text}" if self.last_text else ""
-                self.log(f"UAV {self.sysid}: {SEQUENCE[self.state].what} refused ({result}){text}")
-                p.refused_at = self.now
-        else:
-            self._fail(f"command {p.command} {result}")
-
-    def _on_local(self, msg) -> None:
-        self.local = (msg.x, msg.y, msg.z)
-
-    def _on_global(self, msg) -> None:
-        if msg.lat or msg.lon:  # 0, 0 is ArduPilot's "no position yet"
-            self.latlon = LatLon(msg.lat * 1e-7, msg.lon * 1e-7)
-        self.relative_alt = msg.relative_alt / 1000.0
-
-    def _on_origin(self, msg) -> None:
-        origin = LatLon(msg.latitude * 1e-7, msg.longitude * 1e-7)
-        if self.origin is not None and origin != self.origin:
-            self.log(f"UAV {self.sysid}: EKF origin moved; targets follow the new one")
-        self.origin = origin
-
-    def _on_ekf(self, msg) -> None:
-        self.ekf_flags = msg.flags
-
-    def _on_sys_status(self, msg) -> None:
-        bit = ML.MAV_SYS_STATUS_PREARM_CHECK
-        self.prearm_reported = bool(msg.onboard_control_sensors_present & bit)
-        self.prearm_ok = bool(self.prearm_reported and msg.onboard_control_sensors_health & bit)
-
-    def _on_ext_state(self, msg) -> None:
-        self.landed_state = msg.landed_state
-        self._check_takeover()
-
-    def _on_text(self, msg) -> None:
-        text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
-        self.last_text = text.rstrip("\x00")
-        self.log(f"UAV {self.sysid} says: {self.last_text}")
-
-    def _on_param(self, msg) -> None:
-        name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(
-            errors="replace")
-        name = name.rstrip("\x00")
-        self.params[name] = float(msg.param_value)
-        if name.startswith("FS_GCS_"):
-            self._param_asked_at = None  # answered: the next step goes out at once
-
-    def _on_target(self, msg) -> None:
-        self.target_echo = echo = (msg.x, msg.y, msg.z)
-        if self.state is not State.SEARCHING or not self._sent_targets:
-            return
-        if any(math.dist(echo, t) < 1.0 for t in self._sent_targets):
-            return
-        if self._last_foreign is None or math.dist(echo, self._last_foreign) >= 1.0:
-            self.foreign_targets += 1
-            self.log(f"UAV {self.sysid}: flying to a position target this planner did not "
-                     f"send: N {echo[0]:.1f} E {echo[1]:.1f} D {echo[2]:.1f} (another "
-                     "ground station?)")
-        self._last_foreign = echo
 
     def distance_to_local(self, north: float, east: float) -> float:
         if self.local is None:
             return math.inf
         return math.hypot(self.local[0] - north, self.local[1] - east)
-
-
-_HANDLERS = {
-    "HEARTBEAT": VehicleLink._on_heartbeat,
-    "COMMAND_ACK": VehicleLink._on_ack,
-    "LOCAL_POSITION_NED": VehicleLink._on_local,
-    "GLOBAL_POSITION_INT": VehicleLink._on_global,
-    "GPS_GLOBAL_ORIGIN": VehicleLink._on_origin,
-    "EKF_STATUS_REPORT": VehicleLink._on_ekf,
-    "SYS_STATUS": VehicleLink._on_sys_status,
-    "EXTENDED_SYS_STATE": VehicleLink._on_ext_state,
-    "STATUSTEXT": VehicleLink._on_text,
-    "POSITION_TARGET_LOCAL_NED": VehicleLink._on_target,
-    "PARAM_VALUE": VehicleLink._on_param,
-    # seen and deliberately not used by the sequence
-    "HOME_POSITION": None,
-    "ATTITUDE": None,
-    "VFR_HUD": None,
-}

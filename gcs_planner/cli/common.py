@@ -1,0 +1,134 @@
+"""What the commands share: the mission with its overrides, the JSON writer, the argument
+helpers every parser uses, logging and the version."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import logging
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from swarm_common.mission import METHODS, Mission, check_budget, load_mission
+
+__all__ = [
+    "EXIT_INCOMPLETE",
+    "FIGURE_HELP",
+    "SUMMARY_HELP",
+    "add_command",
+    "add_logging_args",
+    "mission_args",
+    "mission_of",
+    "output_args",
+    "setup_logging",
+    "signing_args",
+    "version",
+    "write_json",
+]
+
+EXIT_INCOMPLETE = 3  # a vehicle was lost, taken over or failed: not every search completed
+
+SUMMARY_HELP = "write the summary here"
+FIGURE_HELP = "write the paths figure here (and <stem>_coverage.png)"
+
+
+def write_json(path: str | Path, data) -> Path:
+    """Write `data` to `path` as JSON, through a temporary file (never half a file)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1, sort_keys=False) + "\n", encoding="utf-8")
+    tmp.replace(path)
+    return path
+
+
+def mission_of(args: argparse.Namespace) -> Mission:
+    """`args.mission` with the command line's overrides (`--case` means the paper's rules,
+    `--method`, `--steps`)."""
+    path, case, method, steps = args.mission, args.case, args.method, args.steps
+    m = load_mission(path)
+    if case is not None:
+        m = dataclasses.replace(m, case=case, method="acoapf")
+    if method is not None:
+        m = dataclasses.replace(m, method=method)
+    if steps is not None:
+        m = dataclasses.replace(m, steps=steps)
+        check_budget(m, f"{path} with --steps {steps}")
+    return m
+
+
+def add_command(sub, name: str, func: Callable[[argparse.Namespace], int],
+                **kw) -> argparse.ArgumentParser:
+    """The subcommand `name`, run by `func(args)`; `kw` goes to `add_parser` (help, epilog)."""
+    p = sub.add_parser(name, **kw)
+    p.set_defaults(func=func)
+    return p
+
+
+def mission_args(p: argparse.ArgumentParser, *, seed_help: str = "run seed") -> None:
+    """The arguments every flying command shares: the mission, its seed, case and length."""
+    p.add_argument("--seed", type=int, default=1, help=seed_help)
+    p.add_argument("--case", type=int, choices=(1, 2),
+                   help="fly the paper's ACOAPF rules, Case 1 or 2 (default: the mission's "
+                        "method and case)")
+    p.add_argument("--method", choices=METHODS,
+                   help="search method (default: the mission's `method`)")
+    p.add_argument("--steps", type=int, help="decision steps (default: the mission's)")
+
+
+def output_args(p: argparse.ArgumentParser, **helps: str | None) -> None:
+    """The files a command writes, in order: `tlog="..."` adds `--tlog` with that help
+    (None: no help text)."""
+    for name, text in helps.items():
+        p.add_argument(f"--{name}", help=text)
+
+
+def signing_args(p: argparse.ArgumentParser, key_help: str, setup_help: str) -> None:
+    """--signing-key FILE and --setup-signing."""
+    p.add_argument("--signing-key", metavar="FILE", help=key_help)
+    p.add_argument("--setup-signing", action="store_true", help=setup_help)
+
+
+def add_logging_args(p: argparse.ArgumentParser, top: bool) -> None:
+    """-v / -q / --log-file, before or after the command (`gcs-planner -v demo`, `demo -v`)."""
+    kw = {} if top else {"default": argparse.SUPPRESS}
+    p.add_argument("-v", "--verbose", action="count", help="more log detail (debug)",
+                   **({"default": 0} if top else kw))
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="warnings and errors only, no status line", **kw)
+    p.add_argument("--log-file", metavar="FILE",
+                   help="also write the log here, with times and levels, at debug detail",
+                   **kw)
+
+
+def setup_logging(verbose: int = 0, quiet: bool = False, log_file: str | None = None) -> None:
+    """The `gcs_planner` logger: stderr at INFO (-q WARNING, -v DEBUG), plus `log_file`."""
+    log = logging.getLogger("gcs_planner")
+    for h in list(log.handlers):
+        log.removeHandler(h)
+        h.close()
+    level = logging.WARNING if quiet else logging.DEBUG if verbose else logging.INFO
+    err = logging.StreamHandler(sys.stderr)
+    err.setLevel(level)
+    err.setFormatter(logging.Formatter("%(message)s"))
+    log.addHandler(err)
+    log.setLevel(min(level, logging.DEBUG if log_file else level))
+    if log_file:
+        Path(log_file).parent.mkdir(parents=True, exist_ok=True)
+        fh = logging.FileHandler(log_file, encoding="utf-8")
+        fh.setLevel(logging.DEBUG)
+        fh.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+        log.addHandler(fh)
+    log.propagate = False
+
+
+def version() -> str:
+    """The installed package's version (or a note that it was never installed)."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("acoapf-swarm")
+    except metadata.PackageNotFoundError:  # run from a checkout that was never installed
+        return "unknown (not installed)"
