@@ -12,27 +12,29 @@ this machine can fly: every refusal is a `MissionError` naming the file and the 
 - the grid: at most 65535 cells a side (SEARCH_SCAN's cell_x/cell_y are uint16), the area
   at most `MAX_EXTENT_M` across (the flat-earth frame), a sensor radius and d_T of at most
   127 cells (SEARCH_SCAN's detection offsets are int8);
-- the budget: the agents' maps within `MAP_BUDGET_BYTES` of memory and the decisions
-  (steps x UAVs) within `DECISION_BUDGET`, i.e. about an hour of a headless run at the
-  measured ~0.25 ms per UAV step (`benchmarks/RESULTS.md`).
+- the budget: what flying the mission would take here, estimated from the product of grid
+  cells, UAVs, steps, footprint and threats before anything is allocated (`estimate`): at
+  most `MEMORY_BUDGET_BYTES` of memory and `TIME_BUDGET_S` of a headless run. Each
+  coefficient below was measured (tracemalloc, a timed headless run) and rounded up; the
+  memory counts every grid-sized array a UAV's agent holds, the largest grid-wide scratch
+  array a step makes, and the record a run keeps per decision.
 
 Pure: no I/O here except reading the file, bounded, in `read_bounded`.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import reprlib
 import stat
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 __all__ = [
-    "BYTES_PER_CELL_PER_UAV",
-    "DECISION_BUDGET",
-    "MAP_BUDGET_BYTES",
     "MAX_CELLS_A_SIDE",
     "MAX_DEPTH",
     "MAX_EXTENT_M",
@@ -41,8 +43,13 @@ __all__ = [
     "MAX_INT",
     "MAX_MAGNITUDE",
     "MAX_NODES",
+    "MEMORY_BUDGET_BYTES",
+    "TIME_BUDGET_S",
+    "Estimate",
     "LimitError",
     "budget_problem",
+    "estimate",
+    "footprint_cells",
     "load_yaml",
     "read_bounded",
     "short",
@@ -56,12 +63,40 @@ MAX_INT = 2**53  # exactly representable as a float, so sums and products stay e
 MAX_CELLS_A_SIDE = 65535  # SEARCH_SCAN cell_x / cell_y are uint16
 MAX_EXTENT_M = 2_000_000.0  # the flat-earth frame of swarm_common.geo is meant for areas
 MAX_FOOTPRINT_CELLS = 127  # SEARCH_SCAN detection offsets are int8
-# each agent keeps a float32 log-odds map, an int32 stamp map (tau < 1), a bool confirmed
-# map, a float32 pheromone map and a bool searched map (14 bytes a cell); the vectorised
-# updates make temporaries of the same size, so budget twice that and a bit
-BYTES_PER_CELL_PER_UAV = 32
-MAP_BUDGET_BYTES = 4 * 1024**3
-DECISION_BUDGET = 10_000_000
+
+# ---- the budget (see `estimate`): what a mission may cost here
+MEMORY_BUDGET_BYTES = 4 * 1024**3
+TIME_BUDGET_S = 1800.0  # half an hour of a headless run
+# Bytes a cell that each UAV's agent holds, by method (tracemalloc, a 1000 x 1000 grid). The
+# ant's maps: float32 log-odds, int32 stamps (tau < 1), bool confirmed, float32 pheromone,
+# bool searched (14 B); sweep adds float32 strip weights (two), a bool blocked map and a
+# float32 route (23 B measured).
+MAP_BYTES = {"sweep": 32}
+MAP_BYTES_DEFAULT = 16
+# The largest grid-wide scratch array a step makes, one agent at a time: sweep's frontier
+# goal (int64 indices and float64 values: 76 B a cell measured), the view's maps.
+SCRATCH_CELL_BYTES = 96
+# Grid-sized arrays of the run itself: the world's targets, the coverage of the summary and
+# of the live search, the view's int64 step map.
+SHARED_CELL_BYTES = 16
+# The lane baselines keep their lane cells as Python tuples in a list and a set (~140 B a
+# lane cell measured); 'lawnmower-replan' may hold every lost strip's cells in each agent.
+ROUTE_BYTES = 160
+LANE_METHODS = ("lawnmower-lanes", "lawnmower-replan")
+# The record of one decision (a UAV's step: cell, rule, scan; ~700 B measured) and the
+# summary's per-step arrays.
+DECISION_BYTES = 1024
+# Seconds of one decision, by method: sweep 0.6 - 1.0 ms on the paper's mission, the paper's
+# rules and the baselines 0.2 - 0.5 ms.
+DECISION_S = {"sweep": 1.0e-3}
+DECISION_S_DEFAULT = 0.5e-3
+OBSERVED_CELL_S = 1.0e-7  # per footprint cell an agent takes in (its scan, its neighbours')
+# per threat an agent knows, per decision: sweep 40 - 60 us (its routes and blocked map), the
+# paper's rules 3 us (the admissible moves)
+THREAT_S = {"sweep": 6.0e-5}
+THREAT_S_DEFAULT = 5.0e-6
+THREAT_CELL_S = 1.0e-8  # sweep's blocked map, redone over every cell for each threat learned
+GRID_CELL_S = 2.0e-9  # per cell, per UAV: maps filled at the start, a strip read per step
 
 
 class LimitError(ValueError):
@@ -174,9 +209,85 @@ def load_yaml(text: str) -> Any:
         loader.dispose()
 
 
+def footprint_cells(radius_cells: float) -> int:
+    """Cells whose centre lies within `radius_cells` of a cell's centre (the footprint of
+    `swarm_common.grid.footprint_offsets`, counted without numpy)."""
+    r2 = radius_cells * radius_cells + 1e-9
+    n = int(math.floor(radius_cells + 1e-9))
+    return sum(2 * math.isqrt(int(math.floor(r2 - i * i))) + 1 for i in range(-n, n + 1))
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What one headless run of a mission takes here, before it starts: `memory` (bytes) and
+    `seconds`, each with its parts as (amount, the fields it grows with, what it is)."""
+
+    memory: float
+    seconds: float
+    memory_parts: tuple[tuple[float, str, str], ...]
+    time_parts: tuple[tuple[float, str, str], ...]
+
+
+def estimate(*, cols: int, rows: int, cell_size: float, radius: float, d_t: float, uavs: int,
+             steps: int, method: str = "sweep", threats: int = 0,
+             share: bool = True) -> Estimate:
+    """Memory and time of one run of `method`, from the product of grid cells, UAVs, steps,
+    footprint and threats; no array is made (the coefficients are the constants above)."""
+    cells = cols * rows
+    decisions = (steps + 1) * uavs
+    plural = "s" if uavs != 1 else ""
+    per_uav = MAP_BYTES.get(method, MAP_BYTES_DEFAULT)
+    per_run = SHARED_CELL_BYTES + SCRATCH_CELL_BYTES
+    memory = [
+        (cells * (uavs * per_uav + per_run), "grid.cols, grid.rows, uavs",
+         f"{cols} x {rows} cells for {uavs} UAV{plural} ({method}: {per_uav} B a cell for "
+         f"each UAV's maps, {per_run} B a cell for the run's own and its scratch)"),
+        (decisions * DECISION_BYTES, "steps, uavs",
+         f"{steps} steps x {uavs} UAV{plural} = {decisions:.3g} decisions (about "
+         f"{DECISION_BYTES} B of record each)"),
+    ]
+    if method in LANE_METHODS:
+        lane_every = max(2 * int(math.floor(radius / cell_size + 1e-9)), 1)
+        copies = 1 + (uavs if method == "lawnmower-replan" else 0)
+        memory.append((cells / lane_every * ROUTE_BYTES * copies,
+                       "grid.cols, grid.rows, sensor.radius",
+                       f"{method}: {cols} x {rows} cells in lanes every {lane_every} cells "
+                       f"(about {ROUTE_BYTES} B a lane cell, {copies} copies)"))
+    footprint = footprint_cells(radius / cell_size)
+    reach = footprint_cells(d_t / cell_size)
+    hearers = uavs if share else 1
+    base = DECISION_S.get(method, DECISION_S_DEFAULT)
+    per_threat = THREAT_S.get(method, THREAT_S_DEFAULT)
+    time = [
+        (decisions * base, "steps, uavs",
+         f"{steps} steps x {uavs} UAV{plural} = {decisions:.3g} decisions at about "
+         f"{base * 1e3:g} ms ({method})"),
+        (decisions * OBSERVED_CELL_S * (footprint * hearers + reach),
+         "steps, uavs, sensor.radius",
+         f"{decisions:.3g} decisions, each taking in {footprint} footprint cells from "
+         f"{hearers} UAV{'s' if hearers != 1 else ''} and looking over {reach}"),
+        (cells * uavs * GRID_CELL_S * (1 + (steps if method == "sweep" else 0) / uavs),
+         "grid.cols, grid.rows, steps",
+         f"the maps of {cols} x {rows} cells for {uavs} UAV{plural}"),
+    ]
+    if threats:
+        time.append((decisions * threats * per_threat, "truth.threats, steps, uavs",
+                     f"{decisions:.3g} decisions x {threats} threats"))
+        if method == "sweep":
+            time.append((uavs * cells * threats * min(threats, steps + 1) * THREAT_CELL_S,
+                         "truth.threats, grid.cols, grid.rows",
+                         f"{threats} threats, each redrawn over {cols} x {rows} cells for "
+                         f"{uavs} UAV{plural}"))
+    return Estimate(memory=sum(m for m, _, _ in memory), seconds=sum(t for t, _, _ in time),
+                    memory_parts=tuple(memory), time_parts=tuple(time))
+
+
 def budget_problem(*, cols: int, rows: int, cell_size: float, radius: float, d_t: float,
-                   uavs: int, steps: int) -> tuple[str, str] | None:
-    """(field, complaint) for a mission beyond what can be flown here, or None."""
+                   uavs: int, steps: int, methods: tuple[str, ...] = ("sweep",),
+                   threats: int = 0, share: bool = True) -> tuple[str, str] | None:
+    """(fields, complaint) for a mission beyond what can be flown here, or None. Each of
+    `methods` is estimated (a benchmark runs them all); the one furthest over the budget,
+    memory or time, is reported, naming the fields its largest part grows with."""
     for name, n in (("grid.cols", cols), ("grid.rows", rows)):
         if n > MAX_CELLS_A_SIDE:
             return name, (f"must be <= {MAX_CELLS_A_SIDE} (SEARCH_SCAN cells are uint16), "
@@ -190,14 +301,28 @@ def budget_problem(*, cols: int, rows: int, cell_size: float, radius: float, d_t
         if r / cell_size > MAX_FOOTPRINT_CELLS:
             return name, (f"{r:g} m is {r / cell_size:.3g} cells; at most "
                           f"{MAX_FOOTPRINT_CELLS} cells ({MAX_FOOTPRINT_CELLS * cell_size:g} m)")
-    need = cols * rows * (uavs * BYTES_PER_CELL_PER_UAV + 8)
-    if need > MAP_BUDGET_BYTES:
-        return "grid", (f"{cols} x {rows} cells for {uavs} UAVs need about "
-                        f"{_bytes(need)} of maps; the budget is {_bytes(MAP_BUDGET_BYTES)}")
-    if steps * uavs > DECISION_BUDGET:
-        return "steps", (f"{steps} steps x {uavs} UAVs = {steps * uavs:.3g} decisions; the "
-                         f"budget is {DECISION_BUDGET:.0e} (about an hour headless)")
-    return None
+    worst: tuple[float, str, str] | None = None
+    for method in methods:
+        e = estimate(cols=cols, rows=rows, cell_size=cell_size, radius=radius, d_t=d_t,
+                     uavs=uavs, steps=steps, method=method, threats=threats, share=share)
+        for over, total, parts, unit, budget in (
+                (e.memory / MEMORY_BUDGET_BYTES, e.memory, e.memory_parts, _bytes,
+                 _bytes(MEMORY_BUDGET_BYTES) + " of memory"),
+                (e.seconds / TIME_BUDGET_S, e.seconds, e.time_parts, _duration,
+                 _duration(TIME_BUDGET_S) + " of a headless run")):
+            if over > 1 and (worst is None or over > worst[0]):
+                _, fields, what = max(parts)
+                verb = "need" if unit is _bytes else "take"
+                worst = (over, fields, f"{what}: {verb} about {unit(total)}; the budget is "
+                                       f"{budget}")
+    return None if worst is None else (worst[1], worst[2])
+
+
+def _duration(s: float) -> str:
+    for unit, size in (("d", 86400.0), ("h", 3600.0), ("min", 60.0)):
+        if s >= size:
+            return f"{s / size:.3g} {unit}"
+    return f"{s:.2g} s"
 
 
 def _bytes(n: float) -> str:

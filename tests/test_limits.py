@@ -44,13 +44,13 @@ HOSTILE = {
     "deep-map": (lambda: "name: " + "{a: " * 5000 + "1" + "}" * 5000 + "\n", "nested"),
     "grid-30k": (lambda: _small().replace("cols: 20, rows: 20, cell_size: 100.0",
                                           "cols: 30000, rows: 30000, cell_size: 10.0"),
-                 "grid: 30000 x 30000 cells for 3 UAVs need about 87.2 GiB"),
+                 "grid.cols, grid.rows, uavs: 30000 x 30000 cells for 3 UAVs"),
     "grid-1e6": (lambda: _small().replace("cols: 20, rows: 20", "cols: 1000000, rows: 1000000"),
                  "grid.cols: must be <= 65535"),
     "cols-1e30": (lambda: _small().replace("cols: 20", "cols: " + "1" + "0" * 30),
                   "grid.cols: must be at most 2^53"),
     "steps-1e12": (lambda: _small().replace("steps: 40", "steps: 1000000000000"),
-                   "steps: 1000000000000 steps x 3 UAVs"),
+                   "steps, uavs: 1000000000000 steps x 3 UAVs"),
     "radius-1e300": (lambda: _small().replace("radius: 300.0", "radius: 1.0e+300"),
                      "sensor.radius: must be at most 1e+12"),
     "radius-200-cells": (lambda: _small().replace("radius: 300.0", "radius: 20000.0"),
@@ -117,7 +117,7 @@ def test_commands_exit_2_with_one_line(tmp_path, capsys):
 
 def test_steps_override_is_held_to_the_budget(capsys):
     assert cli.main(["simulate", str(SMALL), "--steps", str(10**9)]) == 2
-    assert "decisions; the budget" in capsys.readouterr().err
+    assert "decisions at about 1 ms (sweep): take about" in capsys.readouterr().err
 
 
 def test_good_missions_still_load():

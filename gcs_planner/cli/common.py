@@ -55,7 +55,10 @@ def mission_of(args: argparse.Namespace) -> Mission:
         m = dataclasses.replace(m, method=method)
     if steps is not None:
         m = dataclasses.replace(m, steps=steps)
-        check_budget(m, f"{path} with --steps {steps}")
+    given = [f"--{k} {v}" for k, v in (("case", case), ("method", method), ("steps", steps))
+             if v is not None]
+    if given:  # the method and the steps change what the run takes
+        check_budget(m, f"{path} with {' '.join(given)}")
     return m
 
 

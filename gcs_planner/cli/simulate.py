@@ -76,16 +76,21 @@ def cmd_bench(args) -> int:
     import dataclasses
 
     from gcs_planner.offline.bench import (
+        METHODS,
         load_missions,
         parse_sweep,
         print_progress,
         run_study,
         study_tables,
     )
+    from swarm_common.mission import check_budget
 
     missions = load_missions(args.mission)
     if args.steps is not None:
         missions = [dataclasses.replace(m, steps=args.steps) for m in missions]
+    for m in missions:  # every method of the bench flies each one
+        check_budget(m, f"{m.name}" + (f" with --steps {args.steps}" if args.steps else ""),
+                     methods=tuple(dict.fromkeys(meth.method for meth in METHODS)))
     sweep = parse_sweep(args.sweep) if args.sweep else None
     rows = run_study(missions, args.seeds, sweep=sweep, workers=args.workers,
                      scheduler=args.scheduler, progress=print_progress)

@@ -169,14 +169,19 @@ def _sighted(record: MissionRecord, cells: list[tuple[int, int]], since: list[in
         n = int(max(np.abs(oi).max(), np.abs(oj).max()))
         mask = np.zeros((2 * n + 1, 2 * n + 1), dtype=bool)
         mask[oi + n, oj + n] = True
-        sc = np.array([s.cell for s in scans], dtype=np.int64)
-        st = np.array([s.step for s in scans], dtype=np.int64)
-        d = tc[None, :, :] - sc[:, None, :]  # [scans, targets, 2]
-        near = (np.abs(d[..., 0]) <= n) & (np.abs(d[..., 1]) <= n)
-        inside = np.zeros(near.shape, dtype=bool)
-        inside[near] = mask[d[..., 0][near] + n, d[..., 1][near] + n]
-        inside &= st[:, None] >= start[None, :]
-        seen |= inside.any(axis=0)
+        # scans x targets pairs, in chunks of about a million (a long mission with many
+        # targets must not make one array of every pair)
+        chunk = max(1, (1 << 20) // len(cells))
+        for k in range(0, len(scans), chunk):
+            part = scans[k: k + chunk]
+            sc = np.array([s.cell for s in part], dtype=np.int64)
+            st = np.array([s.step for s in part], dtype=np.int64)
+            d = tc[None, :, :] - sc[:, None, :]  # [scans, targets, 2]
+            near = (np.abs(d[..., 0]) <= n) & (np.abs(d[..., 1]) <= n)
+            inside = np.zeros(near.shape, dtype=bool)
+            inside[near] = mask[d[..., 0][near] + n, d[..., 1][near] + n]
+            inside &= st[:, None] >= start[None, :]
+            seen |= inside.any(axis=0)
     return int(np.count_nonzero(seen))
 
 

@@ -257,13 +257,19 @@ def mission_from_dict(data: Any, source: str = "<mission>") -> Mission:
 
 
 
-def check_budget(mission: Mission, source: str = "<mission>") -> None:
-    """MissionError if the mission is beyond this machine's memory or the time budget
-    (`swarm_common.limits`): call again after overriding steps, grid or UAVs."""
+def check_budget(mission: Mission, source: str = "<mission>",
+                 methods: tuple[str, ...] | None = None) -> None:
+    """MissionError if flying the mission (with each of `methods`, default its own) is beyond
+    this machine's memory or time budget (`swarm_common.limits`, estimated before anything is
+    allocated): call again after overriding steps, grid, UAVs or the method."""
     g = mission.grid
+    threats = (len(mission.truth.threats) if mission.truth is not None else 0) + sum(
+        1 for e in mission.events if e.kind == "threat")
     problem = budget_problem(cols=g.cols, rows=g.rows, cell_size=g.cell_size,
                              radius=mission.sensor.radius, d_t=mission.acoapf.d_t,
-                             uavs=len(mission.uavs), steps=mission.steps)
+                             uavs=len(mission.uavs), steps=mission.steps,
+                             methods=methods or (mission.method,), threats=threats,
+                             share=mission.acoapf.share == "observations")
     if problem is not None:
         raise MissionError(f"{source}: {problem[0]}: {problem[1]}")
 
