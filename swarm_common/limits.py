@@ -51,6 +51,7 @@ __all__ = [
     "estimate",
     "footprint_cells",
     "load_yaml",
+    "printable",
     "read_bounded",
     "short",
 ]
@@ -118,6 +119,16 @@ def short(value: Any) -> str:
     return _REPR.repr(value)
 
 
+def printable(text: str, limit: int = 80) -> str:
+    """`text` as a terminal or a log may show it: every character Python does not count as
+    printable (control characters, line separators, bidirectional marks...) escaped as
+    \\xNN or \\uNNNN, and cut to `limit` characters, saying how long it was."""
+    cut = len(text) > limit
+    shown = "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
+                    for c in text[:limit])
+    return f"{shown}... ({len(text)} characters)" if cut else shown
+
+
 def read_bounded(path: Path) -> str:
     """The text of a regular file of at most MAX_FILE_BYTES; LimitError or OSError if not."""
     with open(path, "rb") as f:
@@ -155,6 +166,25 @@ class _BoundedLoader(yaml.SafeLoader):
             return super().compose_node(parent, index)
         finally:
             self._depth -= 1
+
+    def compose_mapping_node(self, anchor):
+        """A mapping whose keys are unique, as YAML requires (PyYAML keeps the last): a key
+        given twice is refused naming both lines. Checked as composed, before `<<` merges
+        are flattened in: a merged key may be given again (that is what a merge is for)."""
+        node = super().compose_mapping_node(anchor)
+        first: dict[Any, Any] = {}
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge" or \
+                    not isinstance(key_node, yaml.ScalarNode):
+                continue
+            key = self.construct_object(key_node)
+            earlier = first.setdefault(key, key_node)
+            if earlier is not key_node:
+                raise LimitError("", f"{short(key)} is given twice, at lines "
+                                     f"{earlier.start_mark.line + 1} and "
+                                     f"{key_node.start_mark.line + 1} (a key may be given "
+                                     "once)")
+        return node
 
 
 def _expanded_size(root) -> int:

@@ -16,7 +16,8 @@ def test_threats_at_matches_every_disc_checked_by_hand():
         {"x": 60.0, "y": 60.0, "radius": 80.0},      # spills over the grid's edge
         {"x": 120.0, "y": 90.0, "radius": 45.0},     # overlaps the first
         {"x": 480.0, "y": 470.0, "radius": 10.0},
-    ]})
+    ]}, uavs=[{"sysid": 1, "cell": [9, 0], "heading": 0.0},  # not launched inside a threat
+              {"sysid": 2, "cell": [7, 6], "heading": 90.0}])
     world = World(GridFrame(mission.grid, mission.origin), mission.sensor, mission.truth)
     rng = np.random.default_rng(0)
     for x, y in rng.uniform(-100.0, 600.0, size=(20000, 2)):

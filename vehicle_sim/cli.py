@@ -14,6 +14,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 
 from swarm_common import SwarmError
+from swarm_common.limits import printable
 from swarm_common.mission import MissionError, load_mission
 from vehicle_sim import SimError
 
@@ -112,7 +113,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         outs = sitl_tcp_urls(len(fleet.vehicles)) if args.tcp else args.out
         links = links_for(fleet, outs, args.port_base)
     except (MissionError, SimError, SwarmError) as exc:
-        print(f"vehicle-sim: {exc}", file=sys.stderr)
+        print(f"vehicle-sim: {printable(str(exc), 2000)}", file=sys.stderr)
         return 2
     except OSError as exc:
         print(f"vehicle-sim: cannot open a link: {exc}", file=sys.stderr)
@@ -129,7 +130,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 for v in link.vehicles:
                     print(f"vehicle-sim: sysid {v.sysid} {verb} {link.endpoint} "
                           f"(local {host}:{port}{shared})", flush=True)
-            print(f"vehicle-sim: mission {mission.name!r}, seed {args.seed}, "
+            print(f"vehicle-sim: mission {printable(mission.name)!r}, seed {args.seed}, "
                   f"{args.speedup:g}x real time; Ctrl-C to stop", flush=True)
             runner.run(stopped)
         finally:

@@ -18,6 +18,7 @@ import sys
 from gcs_planner.cli import info, live, replay, simulate, sitl
 from gcs_planner.cli.common import EXIT_INCOMPLETE, add_logging_args, setup_logging, version
 from swarm_common import SwarmError
+from swarm_common.limits import printable
 
 __all__ = ["EXIT_INCOMPLETE", "build_parser", "main", "setup_logging"]
 
@@ -71,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except SwarmError as exc:
-        print(f"gcs-planner: error: {exc}", file=sys.stderr)
+        print(f"gcs-planner: error: {printable(str(exc), 2000)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("gcs-planner: interrupted", file=sys.stderr)

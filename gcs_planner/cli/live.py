@@ -19,6 +19,7 @@ from gcs_planner.cli.common import (
     write_json,
 )
 from gcs_planner.cli.view import live_view, view_args
+from swarm_common.limits import printable
 from swarm_common.mission import MissionError, check_budget
 
 __all__ = ["add_parsers", "cmd_demo", "cmd_run", "finish_live", "status_printer"]
@@ -142,7 +143,7 @@ def cmd_demo(args) -> int:
     from gcs_planner.live.demo import run_demo
 
     out = Path(args.out)
-    print(f"demo: {mission.name}, {len(mission.uavs)} UAVs, {mission.steps} steps, "
+    print(f"demo: {printable(mission.name)}, {len(mission.uavs)} UAVs, {mission.steps} steps, "
           f"cells of {mission.grid.cell_size:g} m, vehicles at {args.speedup:g}x real time; "
           f"output in {out}/", flush=True)
     server, view = live_view(args, mission)

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from gcs_planner.offline.headless import simulate
+from swarm_common.limits import printable
 from swarm_common.mission import (
     Mission,
     MissionError,
@@ -207,7 +208,8 @@ def study_tables(rows: list[dict], missions: Sequence[Mission]) -> str:
         mine = [r for r in rows if r["mission"] == label]
         name = label.split(" [")[0]
         m = next(x for x in missions if x.name == name)
-        head = (f"### {label}: {len(m.uavs)} UAVs, {m.grid.cols} x {m.grid.rows} cells, "
+        head = (f"### {printable(label, 120)}: {len(m.uavs)} UAVs, "
+                f"{m.grid.cols} x {m.grid.rows} cells, "
                 f"{m.steps} steps, {len(m.truth.targets)} targets, {len(m.truth.threats)} "
                 f"threats" + (f", {len(m.events)} events" if m.events else ""))
         out += [head, "", markdown_table(mine, steps[name], paper=name == "paper"), ""]

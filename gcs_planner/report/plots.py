@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
 from swarm_common.grid import Cell  # noqa: E402
+from swarm_common.limits import printable  # noqa: E402
 from swarm_common.mission import Truth  # noqa: E402
 
 __all__ = ["coverage_figure", "paths_figure", "write_figures"]
@@ -96,7 +97,8 @@ def write_figures(base: str | Path, *, record, summary: dict, truth: Truth | Non
     base = Path(base)
     if base.suffix.lower() != ".png":
         base = base.with_suffix(".png")
-    title = f"{record.name}: case {record.case}, seed {record.seed}, {record.steps} steps"
+    title = (f"{printable(record.name, 60)}: case {record.case}, seed {record.seed}, "
+             f"{record.steps} steps")
     confirmed = [tuple(c) for c in summary.get("confirmed_cells", ())]
     p1 = paths_figure(base, cols=record.cols, rows=record.rows, cell_size=record.cell_size,
                       paths=record.paths(), truth=truth, title=title, confirmed=confirmed)

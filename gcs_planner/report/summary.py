@@ -36,6 +36,7 @@ import numpy as np
 
 from gcs_planner.report.record import MissionRecord
 from swarm_common.grid import footprint_offsets
+from swarm_common.limits import printable
 from swarm_common.mission import Event, Target, Threat, Truth
 
 __all__ = ["SUMMARY_KEYS", "coverage_curve", "format_summary", "summarize"]
@@ -288,7 +289,8 @@ def format_summary(summary: dict) -> str:
     curve = summary["coverage_curve"]
     marks = [k for k in (50, 100, 200) if k < len(curve)]
     lines = [
-        f"mission {summary['mission']}: {_method_label(summary)}, seed {summary['seed']}, "
+        f"mission {printable(str(summary['mission']))}: {_method_label(summary)}, "
+        f"seed {summary['seed']}, "
         f"{summary['vehicles']} UAVs, {summary['steps']} steps",
         f"  coverage        {pct(summary['coverage'])}"
         + ("  (" + ", ".join(f"step {k}: {pct(curve[k])}" for k in marks) + ")" if marks else ""),

@@ -15,6 +15,7 @@ import numpy as np
 
 from gcs_planner.methods.acoapf.agent import Rule
 from swarm_common.grid import footprint_offsets
+from swarm_common.limits import printable
 from swarm_common.mission import Truth
 
 __all__ = ["RULE_NAMES", "TRAIL", "Coverage", "heading_of", "mission_info", "packed_bits",
@@ -65,8 +66,8 @@ def scored(cells, targets: set | None) -> list:
 def mission_info(name: str, cols: int, rows: int, cell_size: float, steps: int, case: int,
                  uavs, method: str) -> dict:
     """A frame's `mission` field."""
-    return {"name": name, "cols": cols, "rows": rows, "cell_size": cell_size, "steps": steps,
-            "case": case, "method": method, "uavs": sorted(int(u) for u in uavs)}
+    return {"name": printable(name, 120), "cols": cols, "rows": rows, "cell_size": cell_size,
+            "steps": steps, "case": case, "method": method, "uavs": sorted(int(u) for u in uavs)}
 
 
 class Coverage:

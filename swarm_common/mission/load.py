@@ -144,6 +144,7 @@ def _check_mission(m: Mission) -> None:
     width, height = g.cols * g.cell_size, g.rows * g.cell_size
     seen: dict[int, int] = {}
     cells: dict[tuple[int, int], int] = {}
+    launches: list[tuple[float, float]] = []  # where each UAV stands, mission-frame metres
     for k, u in enumerate(m.uavs):
         if u.sysid in seen:
             raise _Fail(f"uavs[{k}].sysid", f"{u.sysid} is already used by uavs[{seen[u.sysid]}]")
@@ -165,6 +166,9 @@ def _check_mission(m: Mission) -> None:
             if at != list(u.cell):
                 raise _Fail(f"uavs[{k}].home", f"({u.home.lat:g}, {u.home.lon:g}) lies in cell "
                             f"{at}, not in the launch cell {list(u.cell)}")
+            launches.append((east, north))
+        else:
+            launches.append(((i + 0.5) * g.cell_size, (j + 0.5) * g.cell_size))
     if not m.uavs:
         raise _Fail("uavs", "must list at least one UAV")
     a = m.acoapf
@@ -183,6 +187,29 @@ def _check_mission(m: Mission) -> None:
                     if not 0 <= v < limit:
                         raise _Fail(f"truth.{kind}[{k}].{axis}",
                                     f"{v:g} is outside the area [0, {limit:g})")
+        for k, t in enumerate(m.truth.threats):
+            _check_threat(m, f"truth.threats[{k}]", t.x, t.y, t.radius, launches)
+    for k, e in enumerate(m.events):
+        if e.kind == "threat" and None not in (e.x, e.y, e.radius):
+            # a pop-up threat meets the UAVs on the ground only at step 0
+            _check_threat(m, f"events[{k}]", e.x, e.y, e.radius, launches if e.step == 0 else [])
+
+
+def _check_threat(m: Mission, path: str, x: float, y: float, radius: float,
+                  launches: list[tuple[float, float]]) -> None:
+    """A threat disc may cover neither the whole area (nowhere left to search) nor the place a
+    UAV stands at launch (it would start inside the threat)."""
+    g = m.grid
+    width, height = g.cols * g.cell_size, g.rows * g.cell_size
+    if all(math.hypot(cx - x, cy - y) <= radius for cx in (0.0, width) for cy in (0.0, height)):
+        raise _Fail(f"{path}.radius", f"the threat at ({x:g}, {y:g}) m of radius {radius:g} m "
+                    f"covers the whole {width:g} x {height:g} m area")
+    for k, (lx, ly) in enumerate(launches):
+        if math.hypot(lx - x, ly - y) < radius:
+            u = m.uavs[k]
+            raise _Fail(f"{path}", f"the threat at ({x:g}, {y:g}) m of radius {radius:g} m "
+                        f"covers UAV {u.sysid}'s launch point ({lx:.0f}, {ly:.0f}) m in cell "
+                        f"{list(u.cell)} (uavs[{k}])")
 
 
 def _check_events(m: Mission) -> None:
