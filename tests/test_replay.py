@@ -76,7 +76,9 @@ def test_redecide_agrees_and_finds_a_changed_parameter(flown, tmp_path, small_mi
     changed["sweep"]["lane_margin"] = 1  # moves the zig-zag's lanes
     path = tmp_path / "changed.yaml"
     path.write_text(yaml.safe_dump(changed))
-    p = cli("replay", str(d / "mission.tlog"), "--mission", str(path), "--redecide")
+    # another mission than the one flown: refused, unless forced (then it diverges)
+    assert cli("replay", str(d / "mission.tlog"), "--mission", str(path)).returncode == 2
+    p = cli("replay", str(d / "mission.tlog"), "--mission", str(path), "--redecide", "--force")
     assert p.returncode == 1
     div = redecide(tl, dataclasses.replace(small_mission, sweep=dataclasses.replace(
         small_mission.sweep, lane_margin=1))).divergence

@@ -23,7 +23,11 @@ def add_parsers(sub) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("log", help="a tlog (ours, MAVProxy's or any pymavlink mavlogfile)")
     p.add_argument("--mission", help="the mission file: parameters for --redecide, and its "
-                                     "truth (if any) to score targets and incursions")
+                                     "truth (if any) to score targets and incursions; one "
+                                     "the log did not fly (another fingerprint) exits 2")
+    p.add_argument("--force", action="store_true",
+                   help="score against --mission even when the log flew another mission "
+                        "(a warning instead of exit 2)")
     output_args(p, json=SUMMARY_HELP, plot=FIGURE_HELP)
     p.add_argument("--redecide", action="store_true",
                    help="re-decide every logged step with fresh agents; exit 1 on divergence")
@@ -45,8 +49,12 @@ def cmd_replay(args) -> int:
         print(f"gcs-planner: warning: {w}", file=sys.stderr)
     if mission is not None and timeline.header is not None and timeline.header.mission_hash \
             not in (None, mission.without_truth().fingerprint()):
-        print(f"gcs-planner: warning: {args.mission} is not the mission this log flew "
-              "(fingerprints differ)", file=sys.stderr)
+        what = (f"{args.mission} is not the mission this log flew (its fingerprint is "
+                f"{mission.without_truth().fingerprint():08x}, the log's "
+                f"{timeline.header.mission_hash:08x})")
+        if not args.force:
+            raise MissionError(f"{what}; --force scores against it anyway")
+        print(f"gcs-planner: warning: {what}; scored against it (--force)", file=sys.stderr)
     record = record_of(timeline, mission)
     truth = mission.truth if mission is not None else None
     summary = summarize(record, truth, tracks=tracks_xy(timeline, mission),

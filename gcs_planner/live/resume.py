@@ -38,6 +38,9 @@ def check_log(tl: Timeline, mission: Mission) -> int:
     """The seed the log flew; LogError if the log is not this mission's or has no journal."""
     if not tl.journal:
         raise LogError(f"{tl.path}: no decision journal (SEARCH_DECISION) to resume from")
+    if tl.second_run is not None:
+        raise LogError(f"{tl.path}: holds more than one run (from record {tl.second_run[0]}: "
+                       f"{tl.second_run[1]}); resume from the log of one")
     h = effective_header(tl, mission)
     if tl.header is not None and tl.header.mission_hash not in (
             None, mission.without_truth().fingerprint()):

@@ -12,6 +12,13 @@ each vehicle's scans are taken as its steps, in order.
 
 A log cut short replays up to its last whole record, with a warning saying where; a file
 that holds no MAVLink packets with plausible timestamps is rejected (`LogError`).
+
+One log, one run: two logs joined end to end (`cat a.tlog b.tlog`) would otherwise replay
+as one. A second run starts where a vehicle boots again (its `time_boot_ms` goes back) or
+where the planner's journal starts again (a UAV's decision step goes back); the first run
+is replayed, and a warning says where the next begins (`Timeline.second_run`). The log's
+own timestamps going back do not split it: a planner resumed (`run --resume`) after a
+sped-up run appends timestamps behind the old ones, and its vehicles' clocks go on.
 """
 
 from __future__ import annotations
@@ -94,6 +101,8 @@ class Timeline:
     journal: list[tuple[int, object]] = field(default_factory=list)
     confirmations: list[tuple[int, int, Cell, float]] = field(default_factory=list)
     vehicles: set[int] = field(default_factory=set)
+    # where a second run joined on starts (record index) and why; None: one run
+    second_run: tuple[int, str] | None = None
 
 
 # ---------------------------------------------------------------------------- reading
@@ -142,8 +151,12 @@ def read_log(path: str | Path,
     last_beat: dict[int, bytes] = {}  # each sender's last heartbeat frame, less seq and CRC
     codec = ML.MAVLink(None, srcSystem=GCS_SYSID, srcComponent=0)
     reader = TlogReader(path, types=_FROM_GCS | _FROM_VEHICLES, progress=progress)
+    runs = _Runs()
+    last_t = None
     try:
         for rec in reader:
+            if tl.second_run is not None:
+                continue  # the rest is another run's: counted by the reader, not replayed
             mid, src, frame = rec.msgid, rec.srcsys, rec.frame
             if src == GCS_SYSID:
                 if mid not in _FROM_GCS:
@@ -163,12 +176,23 @@ def read_log(path: str | Path,
             except ML.MAVError:  # the CRC was good; a frame pymavlink still refuses
                 continue
             msg._timestamp = rec.time  # as pymavlink's log reader sets it
+            why = runs.new_run(msg)
+            if why is not None:
+                tl.second_run = (rec.index, why)
+                continue
             tl.messages = rec.index
+            last_t = rec.time
             _take(tl, msg, rec.time, pending, threats, last_mode)
     except OSError as exc:
         raise LogError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    tl.messages = reader.records
     tl.first_t, tl.last_t = reader.first_t, reader.last_t
+    tl.messages = reader.records
+    if tl.second_run is not None:
+        index, why = tl.second_run
+        tl.messages, tl.last_t = index - 1, last_t if last_t is not None else tl.first_t
+        tl.warnings.append(f"{path}: a second run starts at record {index} of "
+                           f"{reader.records} ({why}): two logs joined end to end? Replayed "
+                           "the first run only")
     tl.damage = list(reader.damage)
     good_end = reader.good_end
     damaged = sum(end - start for start, end in reader.damage)
@@ -185,6 +209,37 @@ def read_log(path: str | Path,
                            f"record (byte {good_end}, t = {tl.last_t - tl.first_t:.1f} s); "
                            "replayed up to there")
     return tl
+
+
+class _Runs:
+    """Tells where a second run starts in a log: a vehicle booted again, or the planner's
+    journal started again."""
+
+    BOOT_SLACK_MS = 1000  # a packet a second out of order is not a new boot
+
+    def __init__(self) -> None:
+        self.boot_ms: dict[int, int] = {}  # each vehicle's last time_boot_ms
+        self.step: dict[int, int] = {}  # each UAV's last journaled step
+
+    def new_run(self, msg) -> str | None:
+        """Why `msg` belongs to another run than the ones before it; None if it does not."""
+        kind = msg.get_type()
+        if kind == "GLOBAL_POSITION_INT" and msg.get_srcSystem() != GCS_SYSID:
+            src, now = msg.get_srcSystem(), msg.time_boot_ms
+            before = self.boot_ms.get(src)
+            self.boot_ms[src] = now
+            if before is not None and now + self.BOOT_SLACK_MS < before:
+                return (f"UAV {src} booted again: its clock went from {before / 1000:.1f} s "
+                        f"back to {now / 1000:.1f} s")
+        elif kind == "SEARCH_DECISION" and msg.get_srcSystem() == GCS_SYSID:
+            uav, step = msg.uav_sysid, msg.step
+            before = self.step.get(uav)
+            self.step[uav] = step
+            # steps are uint16: one that wrapped round goes on
+            if before is not None and 0 < (before - step) % 65536 < 32768:
+                return (f"the planner's journal starts again: UAV {uav} decides step {step} "
+                        f"after step {before}")
+        return None
 
 
 def _take(tl: Timeline, msg, t: float, pending, threats, last_mode) -> None:
