@@ -8,7 +8,8 @@ are then exactly what the killed planner had, and every re-made decision is chec
 the journal (a log that does not replay with this mission is refused). Then the vehicles
 are taken where they are: one that is flying is put back in GUIDED and goes on to the cell
 it was last sent to (no take-off), one on the ground takes off first, one whose search had
-ended goes home; the log is appended to.
+ended goes home; the log is appended to. The threats found before the kill are in the first
+fence each vehicle is sent.
 
 Pure: it works on a `Runtime` and a `Timeline`; no I/O.
 """
@@ -97,6 +98,11 @@ def resume(runtime: Runtime, tl: Timeline) -> int:
             search.batch = max(search.batch, batch[0].batch + 1)
     finally:
         search.out = out
+    # the threats learned before the kill go into every fence from the first upload on (a
+    # vehicle's fence is replaced whole: one without them would drop what it held)
+    for key in tl.scan_order:
+        for ident, lat, lon, radius in tl.scans[key].threats:
+            runtime.threats_seen.setdefault(ident, (int(lat), int(lon), float(radius)))
     # the positions logged before the kill: the whole mission's flight figures, not the
     # resumed part's alone (the gap between is the straight line the log shows)
     for sysid, pts in tl.tracks.items():
