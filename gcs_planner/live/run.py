@@ -136,6 +136,7 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
             signal.signal(s, h)
         if writer is not None:
             writer.close()
+    runtime.record.stopped = interrupted_at is not None  # the summary ends where it stopped
     summary = summarize(runtime.record, truth, tracks=runtime.tracks_xy(),
                         events=mission.events)
     if view is not None:

@@ -51,6 +51,9 @@ class MissionRecord:
     vehicles: dict[int, VehicleRecord] = field(default_factory=dict)
     scans: list[ScanRecord] = field(default_factory=list)
     confirmations: list[tuple[int, int, Cell]] = field(default_factory=list)  # step, sysid, cell
+    # the run was stopped before its end (Ctrl-C, SIGTERM): the summary then claims nothing
+    # past the last step scanned
+    stopped: bool = False
 
     @classmethod
     def for_mission(cls, mission: Mission, seed: int, *, case: int | None = None,

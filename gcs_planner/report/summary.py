@@ -21,6 +21,8 @@
   admissible; holds: decisions that kept the UAV on its cell.
 - paths: every UAV's cell at each step ({sysid: [[i, j], ...]}, index = step) and
   lost_steps ({sysid: step or None}), so a run can be scored without this code.
+- stopped_at_step (only for a run stopped before its end: a Ctrl-C'd demo or run): the last
+  step any UAV scanned; coverage and its curve then end there, claiming nothing after it.
 Pop-up targets and threats (`events`, the mission's) count from the step they appear.
 Truth-based figures are None when no truth is given. Nothing here reads a clock, so the
 same record gives the same summary, to the bit.
@@ -39,7 +41,7 @@ from swarm_common.grid import footprint_offsets
 from swarm_common.limits import printable
 from swarm_common.mission import Event, Target, Threat, Truth
 
-__all__ = ["SUMMARY_KEYS", "coverage_curve", "format_summary", "summarize"]
+__all__ = ["SUMMARY_KEYS", "coverage_curve", "format_summary", "stopped_step", "summarize"]
 
 SUMMARY_KEYS = (
     "mission", "coverage", "coverage_curve", "targets_total", "targets_found",
@@ -74,6 +76,15 @@ def coverage_curve(record: MissionRecord) -> list[float]:
             seen[i[new], j[new]] = True
         curve.append(count / seen.size)
     return curve
+
+
+def stopped_step(record: MissionRecord) -> int | None:
+    """For a run stopped before its end, the last step any UAV scanned (0 if none did): the
+    summary's curve ends there. None for a run that went to its end."""
+    if not record.stopped:
+        return None
+    last = max((s.step for s in record.scans), default=0)
+    return last if last < record.steps else None
 
 
 def _positions(record: MissionRecord) -> tuple[list[int], np.ndarray]:
@@ -216,6 +227,9 @@ def summarize(record: MissionRecord, truth: Truth | None = None,
     (the mission's) adds its pop-up targets and threats to the truth, from their step on.
     """
     curve = coverage_curve(record)
+    stopped_at = stopped_step(record)
+    if stopped_at is not None:
+        curve = curve[: stopped_at + 1]
     _, pos = _positions(record)
     min_sep, collisions = _separation(record, pos)
     confirmed = sorted({tuple(c) for _, _, c in record.confirmations})
@@ -241,6 +255,8 @@ def summarize(record: MissionRecord, truth: Truth | None = None,
         "decisions": {name: decisions.get(name, 0) for name in _RULE_NAMES.values()},
         "confirmed_cells": [list(c) for c in confirmed],
     }
+    if stopped_at is not None:
+        out["stopped_at_step"] = stopped_at
     turns, holds = _turns_and_holds(record)
     out.update({
         "targets_confirmed": None,
@@ -288,10 +304,12 @@ def format_summary(summary: dict) -> str:
 
     curve = summary["coverage_curve"]
     marks = [k for k in (50, 100, 200) if k < len(curve)]
+    stopped = summary.get("stopped_at_step")
     lines = [
         f"mission {printable(str(summary['mission']))}: {_method_label(summary)}, "
         f"seed {summary['seed']}, "
-        f"{summary['vehicles']} UAVs, {summary['steps']} steps",
+        f"{summary['vehicles']} UAVs, {summary['steps']} steps"
+        + ("" if stopped is None else f", STOPPED at step {stopped} (nothing after it)"),
         f"  coverage        {pct(summary['coverage'])}"
         + ("  (" + ", ".join(f"step {k}: {pct(curve[k])}" for k in marks) + ")" if marks else ""),
     ]
