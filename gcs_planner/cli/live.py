@@ -109,11 +109,13 @@ def cmd_run(args) -> int:
     try:
         for url in urls:
             links.append(open_link(url))
+            if url.startswith("udpin:") and url.endswith(":0") and links[-1].local_port:
+                links[-1].name = f"{url[:-2]}:{links[-1].local_port}"  # the port it got
     except Exception:
         for link in links:
             link.close()
         raise
-    print(f"listening/connecting on {', '.join(urls)}", file=sys.stderr)
+    print(f"listening/connecting on {', '.join(link.name for link in links)}", file=sys.stderr)
     server = None
     try:
         server, view = live_view(args, mission)

@@ -35,7 +35,7 @@ from collections.abc import Callable
 from gcs_planner.live.dispatch import Dispatch
 from gcs_planner.live.fencing import FENCE_REPLIES, Fencing
 from gcs_planner.live.links import Links
-from gcs_planner.live.protocol.vehicle import FINAL
+from gcs_planner.live.protocol.vehicle import FINAL, State
 from gcs_planner.live.search import Outputs, Search, Slot
 from gcs_planner.live.status import Reporting, outcomes, status_line
 from gcs_planner.live.vehicles import Vehicles
@@ -50,6 +50,8 @@ from swarm_common.mission import Mission
 __all__ = ["GCS_COMPID", "GCS_SYSID", "Runtime"]
 
 ML = mavlink()
+HINT_AFTER_S = 5.0  # planner seconds before saying which vehicles are still unheard
+HINT_EVERY_S = 30.0
 
 
 # messages taken from any component of a mission vehicle: on a real vehicle the search
@@ -76,6 +78,8 @@ class Runtime:
         self.grid = GridFrame(mission.grid, mission.origin)
         self.record = MissionRecord.for_mission(mission, seed)
         self.now = 0.0
+        self._started_at = 0.0
+        self._hint_at: float | None = None  # when next to say who is still unheard
         self.interrupted: str | None = None
         self.net = Links(clock=self._clock, log=log, on_traffic=on_traffic,
                          signing_key=signing_key, setup_signing=self.setup_signing)
@@ -188,6 +192,7 @@ class Runtime:
     def tick(self, now: float) -> None:
         self.now = now
         self.net.heartbeats(now)
+        self._waiting_hint(now)
         for v in self.vehicles.values():
             v.tick(now)
             self.reporting.takeover(v, self.dispatch.other_gcs)
@@ -195,6 +200,29 @@ class Runtime:
         if self.interrupted is None:
             self.search.tick(now)
         self.per_vehicle.send_outboxes()
+
+    def _waiting_hint(self, now: float) -> None:
+        """While some vehicle has never been heard: what the planner waits for, where, and
+        when it gives up on it (planner.startup_timeout_s, from the first tick; the vehicle
+        is then failed), a few seconds in and every 30 s after."""
+        limit = self.mission.planner.startup_timeout_s
+        if self._hint_at is None:
+            self._started_at = now
+            self._hint_at = now + min(HINT_AFTER_S, limit / 2)
+        if now < self._hint_at:
+            return
+        self._hint_at = now + HINT_EVERY_S
+        unheard = [s for s, v in sorted(self.vehicles.items())
+                   if v.state is State.CONNECTING and v.last_heartbeat is None]
+        if not unheard:
+            return
+        where = ", ".join(link.name for link in self.net.links.values()) or "no link"
+        left = max(limit - (now - self._started_at), 0.0)
+        self.log(f"waiting for UAV {', '.join(map(str, unheard))}: no heartbeat from system "
+                 f"id{'s' if len(unheard) > 1 else ''} {', '.join(map(str, unheard))} on "
+                 f"{where} in {now - self._started_at:.1f} s; giving "
+                 f"{'them' if len(unheard) > 1 else 'it'} up in {left:.1f} s "
+                 f"(planner.startup_timeout_s = {limit:g} s)")
 
     def interrupt(self, action: str) -> None:
         """Ctrl-C: every vehicle still up goes to `action` (RTL or LOITER); the search stops."""

@@ -283,7 +283,10 @@ class VehicleLink(MessageHandlers):
             return
         limit = step.timeout(self)
         if limit is not None and now - self.entered_at > limit:
-            self._fail(f"no {step.what} after {limit:.0f} s")
+            unheard = self.state is State.CONNECTING and self.last_heartbeat is None
+            self._fail(f"nothing heard from system id {self.sysid} in {limit:.0f} s "
+                       "(planner.startup_timeout_s)" if unheard else
+                       f"no {step.what} after {limit:.0f} s")
 
     def _resumed_from(self) -> bool:
         """A resumed planner finds this vehicle armed in another mode than GUIDED. The GCS
