@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from swarm_common.limits import MEMORY_BUDGET_BYTES, TIME_BUDGET_S, estimate
+from swarm_common import limits
 from swarm_common.mission import MissionError, check_budget, load_mission, packaged_missions
 
 HERE = Path(__file__).resolve().parent
@@ -71,7 +71,7 @@ def _planner(*args: str) -> list[str]:
 
 def _steps_mission(tmp_path: Path, uavs: int, steps: int) -> Path:
     data = yaml.safe_load(SMALL.read_text())
-    data["uavs"] = data["uavs"][:uavs]
+    data["uavs"] = data["uavs"][:uavs] if uavs <= len(data["uavs"]) else {"count": uavs}
     data["steps"] = steps
     path = tmp_path / f"steps-{uavs}x{steps}.yaml"
     path.write_text(yaml.safe_dump(data))
@@ -103,7 +103,7 @@ def test_the_10000_x_10000_grid_is_refused_small_and_fast(tmp_path):
         assert r["rss"] < 200e6, (argv, r)
 
 
-@pytest.mark.parametrize("uavs, steps", [(1, 10_000_000), (3, 3_333_334)])
+@pytest.mark.parametrize("uavs, steps", [(1, 10_000_000), (10, 1_000_000)])
 def test_ten_million_decisions_are_refused_small_and_fast(tmp_path, uavs, steps):
     """steps x UAVs = 10^7: about three hours headless, beyond the half hour."""
     path = _steps_mission(tmp_path, uavs, steps)
@@ -139,21 +139,22 @@ def test_every_shipped_mission_and_every_method_fits():
         m = load_mission(path)
         check_budget(m, name, methods=methods)
         g = m.grid
-        e = estimate(cols=g.cols, rows=g.rows, cell_size=g.cell_size, radius=m.sensor.radius,
+        e = limits.estimate(cols=g.cols, rows=g.rows, cell_size=g.cell_size, radius=m.sensor.radius,
                      d_t=m.acoapf.d_t, uavs=len(m.uavs), steps=m.steps, method=m.method,
                      threats=len(m.truth.threats) if m.truth else 0)
-        assert e.memory < MEMORY_BUDGET_BYTES / 10 and e.seconds < TIME_BUDGET_S / 10, name
+        assert e.memory < limits.MEMORY_BUDGET_BYTES / 10, name
+        assert e.seconds < limits.TIME_BUDGET_S / 10, name
 
 
 def test_the_estimate_grows_with_each_product():
     base = dict(cols=100, rows=100, cell_size=100.0, radius=300.0, d_t=300.0, uavs=10,
                 steps=200)
-    e = estimate(**base)
-    assert estimate(**{**base, "cols": 200}).memory > 1.9 * e.memory - 2e6  # cells
-    assert estimate(**{**base, "steps": 400}).seconds > 1.9 * e.seconds  # steps
-    assert estimate(**{**base, "radius": 3000.0}).seconds > 3 * e.seconds  # footprint
-    assert estimate(**{**base, "uavs": 20}).memory > e.memory  # agents
-    assert estimate(**base, threats=1000).seconds > 10 * e.seconds  # known threats
+    e = limits.estimate(**base)
+    assert limits.estimate(**{**base, "cols": 200}).memory > 1.9 * e.memory - 2e6  # cells
+    assert limits.estimate(**{**base, "steps": 400}).seconds > 1.9 * e.seconds  # steps
+    assert limits.estimate(**{**base, "radius": 3000.0}).seconds > 3 * e.seconds  # footprint
+    assert limits.estimate(**{**base, "uavs": 20}).memory > e.memory  # agents
+    assert limits.estimate(**base, threats=1000).seconds > 10 * e.seconds  # known threats
     # and the paper's 200 steps of 10 UAVs: a few seconds, as measured (~2 s)
     assert 1.0 < e.seconds < 10.0
 

@@ -11,7 +11,7 @@ import yaml
 
 from gcs_planner import cli
 from swarm_common.geo import LatLon, ne_to_latlon
-from swarm_common.limits import load_yaml, printable
+from swarm_common.limits import load_yaml
 from swarm_common.mission import MissionError, load_mission
 from vehicle_sim import cli as sim_cli
 
@@ -143,6 +143,8 @@ def test_names_are_printed_escaped_and_short(tmp_path, capsys):
 
 
 def test_printable_escapes_every_control_and_format_character():
+    from swarm_common.limits import printable
+
     assert printable("a\tb\x00c\x7f\x9b\u202e\u2028d") == r"a\tb\x00c\x7f\x9b\u202e\u2028d"
     assert printable("é 中 ok") == "é 中 ok"
     assert printable("x" * 100, 10) == "xxxxxxxxxx... (100 characters)"
