@@ -97,7 +97,8 @@ OBSERVED_CELL_S = 1.0e-7  # per footprint cell an agent takes in (its scan, its 
 THREAT_S = {"sweep": 6.0e-5}
 THREAT_S_DEFAULT = 5.0e-6
 THREAT_CELL_S = 1.0e-8  # sweep's blocked map, redone over every cell for each threat learned
-GRID_CELL_S = 2.0e-9  # per cell, per UAV: maps filled at the start, a strip read per step
+GRID_CELL_S = 5.0e-8  # per cell, per UAV: the maps made and filled (measured 4.5e-8 CPU s)
+STRIP_CELL_S = 2.0e-9  # sweep, per cell per step: its strip read for what is left
 
 
 class LimitError(ValueError):
@@ -296,8 +297,8 @@ def estimate(*, cols: int, rows: int, cell_size: float, radius: float, d_t: floa
          "steps, uavs, sensor.radius",
          f"{decisions:.3g} decisions, each taking in {footprint} footprint cells from "
          f"{hearers} UAV{'s' if hearers != 1 else ''} and looking over {reach}"),
-        (cells * uavs * GRID_CELL_S * (1 + (steps if method == "sweep" else 0) / uavs),
-         "grid.cols, grid.rows, steps",
+        (cells * (uavs * GRID_CELL_S + (steps * STRIP_CELL_S if method == "sweep" else 0)),
+         "grid.cols, grid.rows, uavs",
          f"the maps of {cols} x {rows} cells for {uavs} UAV{plural}"),
     ]
     if threats:
