@@ -18,7 +18,7 @@ get MAV_RESULT_UNSUPPORTED; garbage is counted in `bad_packets` and dropped.
 from __future__ import annotations
 
 import collections
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from typing import Any
 
@@ -63,10 +63,14 @@ class SimVehicle(MissionHandlers, MavlinkHandlers):
 
     def __init__(self, mission: Mission, uav: Uav, world: World, *, seed: int = 1,
                  boot_time: float = 0.0, signing_key: bytes | None = None,
-                 builtin_sensor: bool = True):
+                 builtin_sensor: bool = True,
+                 signing_clock: Callable[[], float] | None = None):
         """`builtin_sensor` False: no search sensor of its own, as ArduCopter (the scans then
         come from a payload, `vehicle_sim.payload`; DIGICAM_CONTROL is ACCEPTED and does
-        nothing, REQUEST_MESSAGE(SEARCH_SCAN) FAILED)."""
+        nothing, REQUEST_MESSAGE(SEARCH_SCAN) FAILED). `signing_clock`: the Unix time now
+        (the wall clock, given by the edge) for the signing timestamps, as ArduPilot takes
+        them from GPS time; without it the vehicle's own time (`boot_time` + time since
+        boot), which is Unix time only when `boot_time` is."""
         self.mission = mission
         self.builtin_sensor = builtin_sensor
         self.uav = uav
@@ -127,8 +131,9 @@ class SimVehicle(MissionHandlers, MavlinkHandlers):
         # (a vehicle provisioned before) or by SETUP_SIGNING
         self.signing_key: bytes | None = None
         self.refused_unsigned = 0  # packets refused: unsigned, badly signed or replayed
+        self.signing_clock = signing_clock
         if signing_key is not None:
-            self._set_signing(signing_key, timestamp_of(boot_time))
+            self._set_signing(signing_key, timestamp_of(self._signing_time()))
         # a `lost` event of the mission: silent for good on the first position target after
         # its scan of the step before (it never reaches that step's cell)
         self._lost_at = lost_step(mission.events, self.sysid)
@@ -208,6 +213,12 @@ class SimVehicle(MissionHandlers, MavlinkHandlers):
             parser = self._parsers[link] = new_codec(self.sysid, COMPID)
             if self.signing_key is not None:
                 signing.enable(parser, self.signing_key, link_id=0, now=0.0)
+        if self.signing_key is not None:
+            # the link's timestamp is the vehicle's (ArduPilot moves every channel's with GPS
+            # time): a new stream is taken only if at most a minute behind it
+            parser.signing.timestamp = max(parser.signing.timestamp,
+                                           self.codec.signing.timestamp,
+                                           timestamp_of(self._signing_time()))
         try:
             msgs = parser.parse_buffer(data) or []
         except _m.MAVError:
@@ -397,7 +408,7 @@ class SimVehicle(MissionHandlers, MavlinkHandlers):
         loss on a clean link."""
         if msg is not None and self._alive:
             if self.signing_key is not None:
-                signing.touch(self.codec, self.boot_time + self._t)
+                signing.touch(self.codec, self._signing_time())
                 # never behind a timestamp it accepted (each link's parser keeps the latest):
                 # MAVLink's rule, and ArduPilot's, whose channel signs with what it receives
                 for parser in self._parsers.values():
@@ -405,6 +416,12 @@ class SimVehicle(MissionHandlers, MavlinkHandlers):
                         self.codec.signing.timestamp = parser.signing.timestamp
             self._out.append(msg.pack(self.codec))
             self.codec.seq = (self.codec.seq + 1) % 256
+
+    def _signing_time(self) -> float:
+        """Unix time for the signing timestamps: the clock given, else the vehicle's own."""
+        if self.signing_clock is not None:
+            return self.signing_clock()
+        return self.boot_time + self._t
 
     def _set_signing(self, key: bytes | None, timestamp: int) -> None:
         """Sign everything sent, refuse unsigned input but RADIO_STATUS / RADIO (ArduPilot);

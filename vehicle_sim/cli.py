@@ -106,7 +106,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             from swarm_common.signing import load_key
 
             key = load_key(args.signing_key)
-        fleet = Fleet(mission, seed=args.seed, signing_key=key)
+        # signing timestamps are MAVLink's time now (10 us since 2015), so the wall clock:
+        # sim time here starts at 0 (1970) and runs at --speedup
+        fleet = Fleet(mission, seed=args.seed, signing_key=key, signing_clock=time.time)
         from vehicle_sim.server import sitl_tcp_urls
 
         outs = sitl_tcp_urls(len(fleet.vehicles)) if args.tcp else args.out

@@ -9,6 +9,8 @@ addressed to another system id.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from swarm_common.grid import GridFrame
 from swarm_common.mission import Mission, MissionError
 from swarm_common.world import World
@@ -22,9 +24,12 @@ class Fleet:
     """The mission's vehicles, keyed by system id in ascending order."""
 
     def __init__(self, mission: Mission, seed: int = 1, start_time: float = 0.0,
-                 signing_key: bytes | None = None, builtin_sensor: bool = True):
+                 signing_key: bytes | None = None, builtin_sensor: bool = True,
+                 signing_clock: Callable[[], float] | None = None):
         """`builtin_sensor` False: the vehicles have no search sensor of their own (their
-        scans come from payloads, `vehicle_sim.payload`), as ArduCopters."""
+        scans come from payloads, `vehicle_sim.payload`), as ArduCopters. `signing_clock`:
+        Unix time now for the signing timestamps (the edge gives the wall clock; without
+        it, sim time from `start_time`)."""
         if mission.truth is None:
             raise MissionError(f"mission {mission.name!r}: truth: missing; the simulator needs "
                                "the ground truth (targets and threats)")
@@ -34,7 +39,8 @@ class Fleet:
         self.world = World(self.grid, mission.sensor, mission.truth, mission.events)
         self.vehicles: dict[int, SimVehicle] = {
             u.sysid: SimVehicle(mission, u, self.world, seed=seed, boot_time=start_time,
-                                signing_key=signing_key, builtin_sensor=builtin_sensor)
+                                signing_key=signing_key, builtin_sensor=builtin_sensor,
+                                signing_clock=signing_clock)
             for u in sorted(mission.uavs, key=lambda u: u.sysid)
         }
 

@@ -162,6 +162,8 @@ class Payload:
         self.now = now
         if self.signing_key is not None:
             signing.touch(self.codec, now)
+            # and the GCS side's: a new stream is taken only if at most a minute behind it
+            signing.touch(self._from_gcs, now)
 
     def _parse(self, codec: Any, data: bytes) -> list[Any]:
         try:

@@ -131,7 +131,8 @@ class Dispatch:
                 self._provisioned_at[src] = now
                 self.log(f"UAV {src}: giving it the signing key (SETUP_SIGNING)")
                 self.net.send(link_id, ML.MAVLink_setup_signing_message(
-                    src, 0, list(self.signing_key), signing.timestamp_of(now)), source)
+                    src, 0, list(self.signing_key),
+                    signing.timestamp_of(self.net.signing_time())), source)
             return False
         link.refused += 1
         self._tell_once(("unsigned", src), f"UAV {src}: dropping its unsigned packets (signing "

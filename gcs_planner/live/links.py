@@ -63,11 +63,16 @@ class Links:
 
     def __init__(self, *, clock: Callable[[], float], log: Callable[[str], None],
                  on_traffic: Callable[[float, bytes], None] | None = None,
-                 signing_key: bytes | None = None, setup_signing: bool = False):
+                 signing_key: bytes | None = None, setup_signing: bool = False,
+                 signing_clock: Callable[[], float] | None = None):
         """`clock`: the runtime's time now; `on_traffic`: every packet in and out (the
         tlog); `signing_key`: sign every packet, and with `setup_signing` let unsigned
-        heartbeats through (to find a vehicle to give the key to)."""
+        heartbeats through (to find a vehicle to give the key to); `signing_clock`: Unix
+        time now for the signing timestamps (the wall clock: the runtime's clock runs
+        `--speedup` times faster, and a vehicle signing with the wall clock would look more
+        than a minute behind), else `clock`."""
         self._clock = clock
+        self._signing_clock = signing_clock or clock
         self.log = log
         self.on_traffic = on_traffic
         self.signing_key = signing_key
@@ -89,14 +94,18 @@ class Links:
                 return msgid in signing.ACCEPT_UNSIGNED or (provisioning and msgid == heartbeat)
 
             signing.enable(self.links[ident].codec, self.signing_key, link_id=ident,
-                           now=self._clock(), accept=accept)
+                           now=self.signing_time(), accept=accept)
+
+    def signing_time(self) -> float:
+        """Unix time for the signing timestamps (see `signing_clock`)."""
+        return self._signing_clock()
 
     # ------------------------------------------------------------------ sending
     def send(self, link_id: int, msg, dest: object = None) -> None:
         """Pack `msg` for `link_id` (to `dest` on a listening link) and queue it."""
         link = self.links[link_id]
         now = self._clock()
-        signing.touch(link.codec, now)
+        signing.touch(link.codec, self.signing_time())
         # one sequence for the ground station whatever the link ("components increment
         # the value for each message sent"), so the tlog, which holds every link, shows
         # no loss in mavloss

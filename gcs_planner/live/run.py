@@ -75,7 +75,8 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
     writer = TlogWriter(tlog, append=append) if tlog else None
     runtime = Runtime(mission.without_truth(), seed, log=log,
                       on_traffic=writer.write if writer else None,
-                      signing_key=signing_key, setup_signing=setup_signing)
+                      signing_key=signing_key, setup_signing=setup_signing,
+                      signing_clock=time.time)  # signing time is MAVLink's, not sped up
     runtime.now = now()
     if prepare is not None:  # e.g. a resumed search (gcs_planner.live.resume)
         prepare(runtime)

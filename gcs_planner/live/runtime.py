@@ -62,10 +62,13 @@ class Runtime:
 
     def __init__(self, mission: Mission, seed: int, *, log: Callable[[str], None],
                  on_traffic: Callable[[float, bytes], None] | None = None,
-                 signing_key: bytes | None = None, setup_signing: bool = False):
+                 signing_key: bytes | None = None, setup_signing: bool = False,
+                 signing_clock: Callable[[], float] | None = None):
         """`signing_key`: sign every packet and drop (and count) unsigned or badly signed
         ones; with `setup_signing` each vehicle is first given the key with SETUP_SIGNING
-        (its unsigned heartbeats are then used only to find it until it signs)."""
+        (its unsigned heartbeats are then used only to find it until it signs);
+        `signing_clock`: Unix time now for the signing timestamps (the edge's wall clock),
+        else the runtime's `now`."""
         self.signing_key = signing_key
         self.setup_signing = setup_signing and signing_key is not None
         if mission.truth is not None:
@@ -78,7 +81,8 @@ class Runtime:
         self.now = 0.0
         self.interrupted: str | None = None
         self.net = Links(clock=self._clock, log=log, on_traffic=on_traffic,
-                         signing_key=signing_key, setup_signing=self.setup_signing)
+                         signing_key=signing_key, setup_signing=self.setup_signing,
+                         signing_clock=signing_clock)
         self.per_vehicle = Vehicles(mission=mission, grid=self.grid, net=self.net, log=log)
         self.dispatch = Dispatch(vehicles=self.vehicles, net=self.net, clock=self._clock,
                                  log=log, heartbeat_timeout=mission.planner.heartbeat_timeout_s,
