@@ -149,7 +149,10 @@ class Runtime:
             return
         src = msg.get_srcSystem()
         mtype = msg.get_type()
-        self.per_vehicle.note_scan_source(src, msg, link_id, source)
+        if not self.per_vehicle.scan_source_ok(src, msg, link_id, source):
+            # a scan from a second source: reported once, counted with the others, ignored
+            self.second_sources[src] = self.second_sources.get(src, 0) + 1
+            return
         if msg.get_srcComponent() != v.compid and mtype not in _ANY_COMPONENT:
             return  # another component of that vehicle (camera, gimbal ...)
         if mtype == "HEARTBEAT":

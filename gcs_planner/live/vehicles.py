@@ -2,6 +2,13 @@
 autopilot), the parts of its multi-part scans until they are whole, the component (and link
 and address) that reports its scans, where scan triggers go, and its reported track.
 
+A vehicle's scans are bound to their source as its autopilot is to its own: the component,
+link and address its first scan (or its camera's first heartbeat) came from. SEARCH_SCAN
+and SEARCH_THREAT from anywhere else (another address, another link, another component of
+that system id: a forger, or a second payload) are reported once and ignored. The binding
+moves only with the vehicle itself: when the autopilot has been bound anew to another link
+or address (after its silence, see `Dispatch`), scans from there are taken.
+
 Sans-IO: packets go out through `Links`, the time comes in with each call.
 """
 
@@ -48,6 +55,7 @@ class Vehicles:
         # triggers go there (a payload's camera component, or the autopilot in vehicle-sim)
         self.scan_source: dict[int, tuple[int, int]] = {}
         self.scan_dest: dict[int, object] = {}  # ... and its address on a listening link
+        self._told: set[tuple] = set()
         # each vehicle's reported positions, (t, lat, lon, height) as the tlog stores them
         self.tracks: dict[int, list[tuple[float, float, float, float]]] = {}
         for u in sorted(mission.uavs, key=lambda u: u.sysid):
@@ -56,17 +64,47 @@ class Vehicles:
             self._parts[u.sysid] = {}
 
     # ------------------------------------------------------------------ what comes in
-    def note_scan_source(self, src: int, msg, link_id: int, source: object) -> None:
-        """A scan, or a camera's first heartbeat: its component reports `src`'s scans."""
+    def scan_source_ok(self, src: int, msg, link_id: int, source: object) -> bool:
+        """Whether `msg` (from `source` on `link_id`) may go on: False only for a scan or a
+        threat of `src` from a second source (reported once). The first scan, or a camera's
+        first heartbeat, binds its component, link and address as `src`'s scan source."""
         mtype = msg.get_type()
+        scan = mtype in ("SEARCH_SCAN", "SEARCH_THREAT")
+        camera = mtype == "HEARTBEAT" and msg.type == ML.MAV_TYPE_CAMERA
+        if not (scan or camera):
+            return True
         comp = msg.get_srcComponent()
-        if mtype == "SEARCH_SCAN" or (mtype == "HEARTBEAT" and msg.type == ML.MAV_TYPE_CAMERA
-                                      and src not in self.scan_source):
-            if self.scan_source.get(src) != (comp, link_id):
-                self.log(f"UAV {src}: scans from component {comp} on link "
-                         f"{self.net.links[link_id].name}; scan triggers go there")
-                self.scan_source[src] = (comp, link_id)
-                self.scan_dest[src] = source
+        bound = self.scan_source.get(src)
+        if bound is None:
+            self._bind_scans(src, comp, link_id, source)
+            return True
+        here, there = (comp, link_id, source), (*bound, self.scan_dest.get(src))
+        if here == there:
+            return True
+        vehicle_at = self.net.vehicle_where.get(src)
+        if vehicle_at == (link_id, source) and vehicle_at != there[1:]:
+            # the vehicle itself was bound anew there (restarted, another port): its scans
+            # come with it
+            self._bind_scans(src, comp, link_id, source)
+            return True
+        if not scan:
+            return True  # another camera's heartbeat: it binds nothing, and goes nowhere
+        key = ("scans", src, here)
+        if key not in self._told:
+            self._told.add(key)
+            self.log(f"UAV {src}: {mtype} from a second source, component {comp} on link "
+                     f"{self.net.links[link_id].name}{f' from {source}' if source else ''} "
+                     f"(its scans come from component {there[0]} on link "
+                     f"{self.net.links[there[1]].name}"
+                     f"{f' from {there[2]}' if there[2] else ''}): a forger or a second "
+                     "payload; ignored")
+        return False
+
+    def _bind_scans(self, src: int, comp: int, link_id: int, source: object) -> None:
+        self.log(f"UAV {src}: scans from component {comp} on link "
+                 f"{self.net.links[link_id].name}; scan triggers go there")
+        self.scan_source[src] = (comp, link_id)
+        self.scan_dest[src] = source
 
     def track(self, src: int, msg, now: float) -> None:
         """A GLOBAL_POSITION_INT with a fix, added to `src`'s track."""
