@@ -14,7 +14,8 @@ ground station, a forger); `signing_key` / `vehicle_key` / `setup_signing` turn 
 signing in the planner / in the vehicles (provisioned before) / by SETUP_SIGNING.
 `payload_drop` (a fraction, 0 for none) flies the vehicles as ArduCopters with no sensor of
 their own and a search payload each (`vehicle_sim.payload`, component 100) between vehicle
-and link, as `gcs-planner sitl` does, losing that fraction of its scan report datagrams.
+and link, as `gcs-planner sitl` does, losing that fraction of its scan report datagrams
+(`payloads` gives some of them ready-made, for a stranger to reach).
 `view` is fed as `gcs_planner.live.run.run_live` feeds it: the runtime once per tick, then the
 summary.
 """
@@ -61,7 +62,8 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
                  signing_key: bytes | None = None, vehicle_key: bytes | None = None,
                  setup_signing: bool = False, fleet=None, start: float | None = None,
                  prepare: Callable[[Runtime], None] | None = None,
-                 payload_drop: float | None = None) -> LockstepResult:
+                 payload_drop: float | None = None,
+                 payloads: dict | None = None) -> LockstepResult:
     """Fly `mission` (with its truth, for the simulator) against the planner in lockstep.
 
     `fleet` and `start` go on with vehicles already flying (a restarted planner); `prepare`
@@ -81,14 +83,15 @@ def run_lockstep(mission: Mission, seed: int, *, dt: float = 0.1, drop: float = 
     if fleet is None:
         fleet = Fleet(mission, seed=seed, start_time=now, signing_key=vehicle_key,
                       builtin_sensor=payload_drop is None)
-    payloads = {}
+    given, payloads = payloads or {}, {}
     if payload_drop is not None:
         from vehicle_sim.payload import Payload
 
         if shared:
             raise MissionError("payloads sit on each vehicle's own link, not a shared one")
-        payloads = {s: Payload(mission, s, seed=seed, drop=payload_drop,
-                               signing_key=vehicle_key, now=now) for s in fleet.vehicles}
+        payloads = {s: given.get(s) or Payload(mission, s, seed=seed, drop=payload_drop,
+                                               signing_key=vehicle_key, now=now)
+                    for s in fleet.vehicles}
     runtime = Runtime(mission.without_truth(), seed, log=log, on_traffic=on_traffic,
                       signing_key=signing_key, setup_signing=setup_signing)
     runtime.now = now
