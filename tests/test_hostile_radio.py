@@ -13,6 +13,8 @@ Each attack's run is compared with the same run without it: the same decisions.
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from gcs_planner.live.protocol.vehicle import State
@@ -56,23 +58,34 @@ def _at(when: float, act):
 def _same_decisions(live, clean) -> None:
     assert live.runtime.completed
     assert live.record.paths() == clean.record.paths()
+    assert {s: v.rules for s, v in live.record.vehicles.items()} == \
+        {s: v.rules for s, v in clean.record.vehicles.items()}
     for key in ("decisions", "coverage_curve", "confirmed_cells"):
         assert live.summary[key] == clean.summary[key], key
 
 
 @pytest.fixture(scope="module")
-def clean_signed(small_mission):
-    return run_lockstep(small_mission, 1, signing_key=KEY, vehicle_key=KEY)
+def mission(small_mission):
+    return dataclasses.replace(small_mission, steps=15)  # long enough for every attack
 
 
-def test_a_forged_burst_as_a_vehicle_costs_the_planner_none_of_its_packets(small_mission,
-                                                                          clean_signed):
+@pytest.fixture(scope="module")
+def clean_signed(mission):
+    return run_lockstep(mission, 1, signing_key=KEY, vehicle_key=KEY)
+
+
+@pytest.fixture(scope="module")
+def clean(small_mission):
+    return run_lockstep(small_mission, 1)
+
+
+def test_a_forged_burst_as_a_vehicle_costs_the_planner_none_of_its_packets(mission, clean_signed):
     """As UAV 2, on UAV 2's link, 60 s in: the 256 are dropped, nothing else is."""
     def act(now, fleet):
         fleet.vehicles[2]._out.extend(_burst(2, 1, ML.MAV_TYPE_QUADROTOR))
 
     stranger, done = _at(60.0, act)
-    live = run_lockstep(small_mission, 1, signing_key=KEY, vehicle_key=KEY, stranger=stranger)
+    live = run_lockstep(mission, 1, signing_key=KEY, vehicle_key=KEY, stranger=stranger)
     assert done["at"] is not None
     assert live.runtime.links[1].refused == 256  # the forged ones: 0 real packets dropped
     assert live.runtime.refused_packets == 256
@@ -80,8 +93,7 @@ def test_a_forged_burst_as_a_vehicle_costs_the_planner_none_of_its_packets(small
     _same_decisions(live, clean_signed)
 
 
-def test_a_forged_burst_as_the_planner_costs_a_vehicle_none_of_its_packets(small_mission,
-                                                                           clean_signed):
+def test_a_forged_burst_as_the_planner_costs_a_vehicle_none_of_its_packets(mission, clean_signed):
     """As the planner (255, 190) to vehicle 3, 60 s in: the vehicle refuses the 256 and
     keeps taking the planner's packets (on main it refused them all and flew home)."""
     def act(now, fleet):
@@ -89,7 +101,7 @@ def test_a_forged_burst_as_the_planner_costs_a_vehicle_none_of_its_packets(small
             fleet.vehicles[3].receive(data, now)
 
     stranger, done = _at(60.0, act)
-    live = run_lockstep(small_mission, 1, signing_key=KEY, vehicle_key=KEY, stranger=stranger)
+    live = run_lockstep(mission, 1, signing_key=KEY, vehicle_key=KEY, stranger=stranger)
     assert done["at"] is not None
     assert {s: v.refused_unsigned for s, v in live.fleet.vehicles.items()} == \
         {1: 0, 2: 0, 3: 256}
@@ -98,14 +110,14 @@ def test_a_forged_burst_as_the_planner_costs_a_vehicle_none_of_its_packets(small
     _same_decisions(live, clean_signed)
 
 
-def test_a_forged_burst_against_the_payload_both_ways(small_mission):
+def test_a_forged_burst_against_the_payload_both_ways(mission):
     """ArduCopters with search payloads, signed: 60 s in, 256 forged as the planner to UAV 2's
     payload, and 256 forged as that payload (2, 100) to the planner. Each side drops the
     256 and nothing else; the search makes the decisions of the run without them."""
     from vehicle_sim.payload import Payload
 
-    clean = run_lockstep(small_mission, 1, signing_key=KEY, vehicle_key=KEY, payload_drop=0.0)
-    payload = Payload(small_mission, 2, seed=1, signing_key=KEY, now=EPOCH)
+    clean = run_lockstep(mission, 1, signing_key=KEY, vehicle_key=KEY, payload_drop=0.0)
+    payload = Payload(mission, 2, seed=1, signing_key=KEY, now=EPOCH)
 
     def act(now, fleet):
         for data in _burst(*GCS, ML.MAV_TYPE_GCS):
@@ -113,7 +125,7 @@ def test_a_forged_burst_against_the_payload_both_ways(small_mission):
         payload.to_gcs.extend(_burst(2, payload.compid, ML.MAV_TYPE_CAMERA))
 
     stranger, done = _at(60.0, act)
-    live = run_lockstep(small_mission, 1, signing_key=KEY, vehicle_key=KEY, payload_drop=0.0,
+    live = run_lockstep(mission, 1, signing_key=KEY, vehicle_key=KEY, payload_drop=0.0,
                         payloads={2: payload}, stranger=stranger)
     assert done["at"] is not None and live.payloads[2] is payload
     assert payload.refused_unsigned == 256
@@ -123,7 +135,7 @@ def test_a_forged_burst_against_the_payload_both_ways(small_mission):
     _same_decisions(live, clean)
 
 
-def test_only_signed_heartbeats_hold_off_the_failsafe_of_a_signed_vehicle(small_mission):
+def test_only_signed_heartbeats_hold_off_the_failsafe_of_a_signed_vehicle(mission):
     """Vehicle 1 signed, flying the search. 60 s in, the forged burst as the planner: the
     planner's signed heartbeats still hold the failsafe off. From 120 s on the planner is
     not heard by vehicle 1 and a stranger sends unsigned GCS heartbeats as the planner
@@ -158,7 +170,7 @@ def test_only_signed_heartbeats_hold_off_the_failsafe_of_a_signed_vehicle(small_
         now_of["t"] = now - EPOCH
         stranger(now, fleet)
 
-    live = run_lockstep(small_mission, 1, signing_key=KEY, vehicle_key=KEY, stranger=timed,
+    live = run_lockstep(mission, 1, signing_key=KEY, vehicle_key=KEY, stranger=timed,
                         intercept=intercept, max_sim_seconds=200.0)
     v1 = live.fleet.vehicles[1]
     timeout = v1.params["FS_GCS_TIMEOUT"]
@@ -183,11 +195,13 @@ def _forged_scan(cell: tuple[int, int], seq: int) -> bytes:
 
 @pytest.mark.parametrize("link, source", [(1, None), (0, ("192.0.2.66", 14550))],
                          ids=["another link", "another address"])
-def test_a_forged_scan_from_another_source_changes_no_decision(small_mission, link, source):
-    """Unsigned, 100 s into the search: a forged SEARCH_SCAN as UAV 1's payload of the cell
-    UAV 1 is bound for, with a larger scan_seq and detections all round, from UAV 2's link
-    or from another address on UAV 1's own. Reported once, ignored: the same decisions."""
-    clean = run_lockstep(small_mission, 1)
+def test_a_forged_scan_from_another_source_changes_no_decision(small_mission, clean, link,
+                                                               source):
+    """Unsigned, 100 s into the search: forged SEARCH_SCANs as UAV 1's payload of the cell
+    UAV 1 is bound for, each before its own scan of it, with a larger scan_seq and
+    detections all round, from UAV 2's link or from another address on UAV 1's own.
+    Reported once, ignored: the same decisions over the whole search (taken, the forgeries
+    turn UAV 1 elsewhere from step 27 on)."""
     held: dict = {}
     sent = {"n": 0, "targets": set()}
 
@@ -199,7 +213,7 @@ def test_a_forged_scan_from_another_source_changes_no_decision(small_mission, li
             return
         sent["n"] += 1  # once for each of five targets, before UAV 1's own scan of it
         sent["targets"].add(slot.target)
-        rt.receive(link, _forged_scan(slot.target, 40000 + sent["n"]), now, source)
+        rt.receive(link, _forged_scan(slot.target, slot.last_seq + 100), now, source)
 
     live = run_lockstep(small_mission, 1, stranger=stranger,
                         prepare=lambda rt: held.setdefault("rt", rt))
