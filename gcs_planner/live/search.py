@@ -330,7 +330,9 @@ class Search:
             s.scan_asked_at = s.arrived_at = s.shot = None
             s.latest_asked = s.latest_stale = False
             self.record.vehicles[s.sysid].path.append(scan.cell)
-            self.record.scans.append(ScanRecord(s.step, s.sysid, scan.cell, scan.radius))
+            self.record.scans.append(ScanRecord(s.step, s.sysid, scan.cell, scan.radius,
+                                                scan.detections, scan.threats,
+                                                round(now * 1e6) / 1e6))  # the tlog's time
             self._mark_seen(scan)
         active = {s.sysid: s for s in self.slots.values() if s.active}
         result = share_and_decide(

@@ -79,10 +79,11 @@ def simulate(mission: Mission, seed: int, *, case: int | None = None, steps: int
         obs: dict[int, Observation] = {}
         for s, a in alive.items():
             scan = world.scan(a.cell, sensors[s], step)
-            obs[s] = observation(s, a.cell, radius, scan.detections,
-                                 tuple(known[k] for k in scan.threats))
+            detections, threats = scan.detections, tuple(known[k] for k in scan.threats)
+            obs[s] = observation(s, a.cell, radius, detections, threats)
             record.vehicles[s].path.append(a.cell)
-            record.scans.append(ScanRecord(step, s, a.cell, radius))
+            record.scans.append(ScanRecord(step, s, a.cell, radius, tuple(detections),
+                                           threats))
         t0 = clock() if clock else 0.0
         result = share_and_decide(
             agents=alive, steps=dict.fromkeys(alive, step), cells={s: a.cell for s, a in

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gcs_planner.methods.acoapf.agent import Rule
+from gcs_planner.methods.reports import threat_from_report
 from gcs_planner.offline.tlog import SNIFF_BYTES, TlogReader
 from gcs_planner.report.record import MissionRecord, ScanRecord, VehicleRecord
 from swarm_common import SwarmError
@@ -289,17 +290,23 @@ def record_of(tl: Timeline, mission: Mission | None = None) -> MissionRecord:
                     tl.vehicles | {m.uav_sysid for _, m in tl.journal})
     for s in sysids:
         rec.vehicles[s] = VehicleRecord(sysid=s, heading=headings.get(s))
+    grid = grid_of(h)
     if tl.journal:
+        used: set[tuple[int, int]] = set()  # a decision made without a fresh scan repeats one
         for _, m in tl.journal:
             v = rec.vehicles.setdefault(m.uav_sysid, VehicleRecord(sysid=m.uav_sysid))
             if m.rule == Rule.LOST:
                 v.lost_step = m.step
                 continue
-            scan = tl.scans.get((m.uav_sysid, m.scan_seq))
+            key = (m.uav_sysid, m.scan_seq)
+            scan = tl.scans.get(key)
             cell = (m.from_x, m.from_y)
             v.path.append(cell)
             radius = scan.radius if scan is not None else h.sensor_radius
-            rec.scans.append(ScanRecord(m.step, m.uav_sysid, cell, radius))
+            rec.scans.append(ScanRecord(m.step, m.uav_sysid, cell, radius,
+                                        *_said(grid, None if key in used else scan),
+                                        getattr(m, "_timestamp", None)))
+            used.add(key)
             if m.rule != Rule.END:
                 v.rules.append(int(m.rule))
         rec.confirmations = [(step, s, cell) for step, s, cell, _ in tl.confirmations]
@@ -314,8 +321,16 @@ def record_of(tl: Timeline, mission: Mission | None = None) -> MissionRecord:
             if step > h.steps:
                 continue
             v.path.append(scan.cell)
-            rec.scans.append(ScanRecord(step, scan.sysid, scan.cell, scan.radius))
+            rec.scans.append(ScanRecord(step, scan.sysid, scan.cell, scan.radius,
+                                        *_said(grid, scan), scan.t))
     return rec
+
+
+def _said(grid: GridFrame, scan: Scan | None) -> tuple[tuple[Cell, ...] | None, tuple]:
+    """A logged scan's detections and threats as the record keeps them (None, () without)."""
+    if scan is None:
+        return None, ()
+    return scan.detections, tuple(threat_from_report(grid, *th) for th in scan.threats)
 
 
 def tracks_xy(tl: Timeline, mission: Mission | None = None) -> dict[int, list[tuple]]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from gcs_planner.methods.acoapf.agent import KnownThreat
 from swarm_common.grid import Cell
 from swarm_common.mission import Mission
 
@@ -28,10 +29,20 @@ class VehicleRecord:
 
 @dataclass(frozen=True)
 class ScanRecord:
+    """One scan the planner took in: its step, UAV, cell and sensor radius (all the summary
+    reads), and what it said, for the exports (`gcs_planner.report.exports`): the cells
+    that detected (None where the run does not know: a log's decision made without a
+    fresh scan), the threats in view, and the run's clock when the planner took it in
+    (the batch's time in a live run and the time of its journal entry in a replay; None
+    headless, which has no clock)."""
+
     step: int
     sysid: int
     cell: Cell
     radius: float
+    detections: tuple[Cell, ...] | None = None
+    threats: tuple[KnownThreat, ...] = ()
+    t: float | None = None
 
 
 @dataclass

@@ -38,7 +38,7 @@ from gcs_planner.report.record import MissionRecord
 from swarm_common.grid import footprint_offsets
 from swarm_common.mission import Event, Target, Threat, Truth
 
-__all__ = ["SUMMARY_KEYS", "coverage_curve", "format_summary", "summarize"]
+__all__ = ["SUMMARY_KEYS", "coverage_curve", "format_summary", "method_label", "summarize"]
 
 SUMMARY_KEYS = (
     "mission", "coverage", "coverage_curve", "targets_total", "targets_found",
@@ -269,7 +269,8 @@ def summarize(record: MissionRecord, truth: Truth | None = None,
     return out
 
 
-def _method_label(summary: dict) -> str:
+def method_label(summary: dict) -> str:
+    """The method flown, as figures and exports name it: `sweep`, `ACOAPF case 2`, ..."""
     method = summary.get("method", "acoapf")
     return f"ACOAPF case {summary['case']}" if method == "acoapf" else method
 
@@ -283,7 +284,7 @@ def format_summary(summary: dict) -> str:
     curve = summary["coverage_curve"]
     marks = [k for k in (50, 100, 200) if k < len(curve)]
     lines = [
-        f"mission {summary['mission']}: {_method_label(summary)}, seed {summary['seed']}, "
+        f"mission {summary['mission']}: {method_label(summary)}, seed {summary['seed']}, "
         f"{summary['vehicles']} UAVs, {summary['steps']} steps",
         f"  coverage        {pct(summary['coverage'])}"
         + ("  (" + ", ".join(f"step {k}: {pct(curve[k])}" for k in marks) + ")" if marks else ""),
