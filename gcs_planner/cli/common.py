@@ -15,10 +15,12 @@ from swarm_common.mission import METHODS, Mission, check_budget, load_mission
 
 __all__ = [
     "EXIT_INCOMPLETE",
+    "EXPORT_HELP",
     "FIGURE_HELP",
     "SUMMARY_HELP",
     "add_command",
     "add_logging_args",
+    "export_run",
     "mission_args",
     "mission_of",
     "output_args",
@@ -32,6 +34,9 @@ EXIT_INCOMPLETE = 3  # a vehicle was lost, taken over or failed: not every searc
 
 SUMMARY_HELP = "write the summary here"
 FIGURE_HELP = "write the paths figure here (and <stem>_coverage.png)"
+EXPORT_HELP = ("write the run's exports into DIR: targets.csv / .geojson / .kml / .gpx (confirmed "
+               "targets and cells sighted but not confirmed), paths.geojson / .kml, "
+               "coverage.geojson and search.plan (QGroundControl)")
 
 
 def write_json(path: str | Path, data) -> Path:
@@ -42,6 +47,25 @@ def write_json(path: str | Path, data) -> Path:
     tmp.write_text(json.dumps(data, indent=1, sort_keys=False) + "\n", encoding="utf-8")
     tmp.replace(path)
     return path
+
+
+def export_run(folder: str | Path, record, summary: dict, mission: Mission,
+               tracks=None) -> list[Path]:
+    """Write every export of a run into `folder` (each through a temporary file) and say
+    where; `tracks` are the vehicles' reported positions (None headless)."""
+    from gcs_planner.report.exports import build_exports
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, text in build_exports(record, summary, mission, tracks).items():
+        path = folder / name
+        tmp = path.with_name(name + ".tmp")
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(path)
+        written.append(path)
+    print(f"exports: {', '.join(str(p) for p in written)}")
+    return written
 
 
 def mission_of(args: argparse.Namespace) -> Mission:

@@ -10,8 +10,10 @@ from pathlib import Path
 
 from gcs_planner.cli.common import (
     EXIT_INCOMPLETE,
+    EXPORT_HELP,
     SUMMARY_HELP,
     add_command,
+    export_run,
     mission_args,
     mission_of,
     output_args,
@@ -42,6 +44,7 @@ def add_parsers(sub) -> None:
                    help="first port of the default links (default 14550)")
     output_args(p, tlog="log every packet here (pymavlink tlog)", json=SUMMARY_HELP,
                 plot="write the paths figure here")
+    p.add_argument("--export", metavar="DIR", help=EXPORT_HELP)
     mission_args(p, seed_help="seed of the agents' tie-breaking")
     p.add_argument("--speedup", type=float, default=1.0,
                    help="the vehicles' clock runs this much faster than the wall (a sped-up "
@@ -72,6 +75,8 @@ def add_parsers(sub) -> None:
     p.add_argument("--out", default="demo-out", help="folder for the log, summary and figures")
     mission_args(p, seed_help="seed of the sensor noise and the agents' tie-breaking")
     p.add_argument("--json", help="also write the summary here")
+    p.add_argument("--export", metavar="DIR",
+                   help=EXPORT_HELP.replace("DIR", "DIR instead of the --out folder"))
     view_args(p)
 
 
@@ -154,6 +159,7 @@ def cmd_demo(args) -> int:
             server.close()
     args.json = args.json or str(out / "summary.json")
     args.plot = str(out / "paths.png")
+    args.export = args.export or str(out)
     return finish_live(args, mission, result, files)
 
 
@@ -203,6 +209,9 @@ def finish_live(args, mission, result, extra_files=None) -> int:
         for p in write_figures(args.plot, record=result.runtime.record, summary=result.summary,
                                truth=mission.truth):
             print(f"figure: {p}")
+    if getattr(args, "export", None):
+        export_run(args.export, result.runtime.record, result.summary, mission,
+                   result.runtime.tracks)
     if result.interrupted:
         return 130
     outcomes = result.runtime.outcomes()

@@ -5,7 +5,15 @@ from __future__ import annotations
 import argparse
 import sys
 
-from gcs_planner.cli.common import FIGURE_HELP, SUMMARY_HELP, add_command, output_args, write_json
+from gcs_planner.cli.common import (
+    EXPORT_HELP,
+    FIGURE_HELP,
+    SUMMARY_HELP,
+    add_command,
+    export_run,
+    output_args,
+    write_json,
+)
 from gcs_planner.cli.view import spread, view_args
 from swarm_common.mission import MissionError, load_mission
 
@@ -25,6 +33,8 @@ def add_parsers(sub) -> None:
     p.add_argument("--mission", help="the mission file: parameters for --redecide, and its "
                                      "truth (if any) to score targets and incursions")
     output_args(p, json=SUMMARY_HELP, plot=FIGURE_HELP)
+    p.add_argument("--export", metavar="DIR",
+                   help=EXPORT_HELP + "; needs --mission (its P_D, P_F and homes)")
     p.add_argument("--redecide", action="store_true",
                    help="re-decide every logged step with fresh agents; exit 1 on divergence")
     p.add_argument("--out", metavar="URL", help="re-emit the vehicles' traffic to this link")
@@ -40,6 +50,9 @@ def cmd_replay(args) -> int:
     from gcs_planner.report.summary import format_summary, summarize
 
     mission = load_mission(args.mission) if args.mission else None
+    if args.export and mission is None:
+        raise MissionError("--export needs --mission (its P_D and P_F fuse the logged scans, "
+                           "its homes are the rally points)")
     timeline = read_log(args.log, progress=_log_progress(args.log))
     for w in timeline.warnings:
         print(f"gcs-planner: warning: {w}", file=sys.stderr)
@@ -68,6 +81,8 @@ def cmd_replay(args) -> int:
 
         for p in write_figures(args.plot, record=record, summary=summary, truth=truth):
             print(f"figure: {p}")
+    if args.export:
+        export_run(args.export, record, summary, mission, timeline.tracks)
     code = 0
     if args.redecide:
         if mission is None:

@@ -6,9 +6,11 @@ import argparse
 from pathlib import Path
 
 from gcs_planner.cli.common import (
+    EXPORT_HELP,
     FIGURE_HELP,
     SUMMARY_HELP,
     add_command,
+    export_run,
     mission_args,
     mission_of,
     output_args,
@@ -27,6 +29,7 @@ def add_parsers(sub) -> None:
     p.add_argument("mission")
     mission_args(p)
     output_args(p, json=SUMMARY_HELP, plot=FIGURE_HELP)
+    p.add_argument("--export", metavar="DIR", help=EXPORT_HELP + " (tracks: the cell centres)")
 
     p = add_command(sub, "bench", cmd_bench,
                     help="Monte-Carlo: Case 1, Case 2 and baselines over seeds",
@@ -68,6 +71,8 @@ def cmd_simulate(args) -> int:
         for p in write_figures(args.plot, record=result.record, summary=result.summary,
                                truth=mission.truth):
             print(f"figure: {p}")
+    if args.export:
+        export_run(args.export, result.record, result.summary, mission)
     return 0
 
 

@@ -10,11 +10,11 @@ from swarm_common.mission import MissionError
 
 __all__ = ["PASSED_ON", "add_parsers", "cmd_sitl"]
 
-PASSED_ON = ("tlog", "json", "plot")  # run's options that sitl takes and hands to `run`
+PASSED_ON = ("tlog", "json", "plot", "export")  # run's options that sitl hands to `run`
 HELP = ("fly the mission against ArduCopter SITL: one SITL and one search payload per UAV in "
         "a private network namespace, then `run`")
 EPILOG = ("example: sudo gcs-planner sitl missions/sitl.yaml --tlog sitl.tlog (run's options "
-          "after the mission are passed on: --tlog, --json, --plot)")
+          "after the mission are passed on: --tlog, --json, --plot, --export)")
 
 
 def add_parsers(sub) -> None:
@@ -32,7 +32,7 @@ def add_parsers(sub) -> None:
                         "resends too (to test the planner)")
     p.add_argument("--keep", metavar="DIR",
                    help="keep SITL's and the payloads' files and logs in DIR")
-    output_args(p, **dict.fromkeys(PASSED_ON))
+    output_args(p, **dict.fromkeys(PASSED_ON))  # --export DIR: see `run --help`
     signing_args(p, "fly signed (MAVLink 2): the planner first gives each SITL and its "
                     "payload the key in FILE with SETUP_SIGNING, then signs everything and "
                     "drops what is not signed",
