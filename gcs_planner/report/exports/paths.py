@@ -4,7 +4,7 @@ A live run and a replay give the vehicles' own reported positions (GLOBAL_POSITI
 lat, lon, height above launch, with the run's clock), thinned only of repeats (a vehicle
 standing still on the ground reports the same point many times). A headless run has no
 positions: its track is the cell centres of its steps at the search altitude, one point a
-step, without times.
+step (a hold adds none), without times.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import pygeoif.geometry as geo
 from fastkml import KML, Data, Document, ExtendedData, Folder, Placemark, TimeSpan
 from fastkml.enums import AltitudeMode
-from fastkml.geometry import LinearRing, LineString, Point, Polygon
+from fastkml.geometry import LineString, Point, Polygon
 from fastkml.styles import LineStyle, PolyStyle, Style, StyleUrl
 from fastkml.times import KmlDateTime
 
@@ -35,11 +35,13 @@ _COLOURS = ("ffb47708", "ff0e7fff", "ff2ca02c", "ff2827d6", "ffbd6794", "ff4b568
 
 @dataclass(frozen=True)
 class Track:
-    """One UAV's track: points (t or None, lat, lon, height above launch), in time order."""
+    """One UAV's track: points (t or None, lat, lon, height above launch), in time order,
+    and the time of its last report (which may repeat the last point's position)."""
 
     sysid: int
     source: str  # REPORTED or CELL_CENTRES
     points: tuple[tuple[float | None, float, float, float], ...]
+    last_t: float | None = None
 
 
 def flown_tracks(record: MissionRecord, grid: GridFrame, altitude: float,
@@ -56,14 +58,14 @@ def flown_tracks(record: MissionRecord, grid: GridFrame, altitude: float,
                 if pts and pts[-1][1:] == p[1:]:
                     continue
                 pts.append(p)
-            last = tracks[sysid][-1] if tracks[sysid] else None
-            if last is not None and pts[-1][0] != last[0]:
-                pts.append((last[0], deg(last[1]), deg(last[2]), round(last[3], 1)))
-            out.append(Track(sysid=sysid, source=REPORTED, points=tuple(pts)))
+            last_t = tracks[sysid][-1][0] if tracks[sysid] else None
+            out.append(Track(sysid=sysid, source=REPORTED, points=tuple(pts), last_t=last_t))
         return out
     for sysid, v in sorted(record.vehicles.items()):
         pts = []
-        for cell in v.path:
+        for n, cell in enumerate(v.path):
+            if n and cell == v.path[n - 1]:
+                continue  # a hold: no move
             ll = grid.latlon_of_cell(cell)
             pts.append((None, deg(ll.lat), deg(ll.lon), float(altitude)))
         out.append(Track(sysid=sysid, source=CELL_CENTRES, points=tuple(pts)))
@@ -71,8 +73,9 @@ def flown_tracks(record: MissionRecord, grid: GridFrame, altitude: float,
 
 
 def _span(track: Track) -> tuple[float | None, float | None]:
-    times = [p[0] for p in track.points if p[0] is not None]
-    return (times[0], times[-1]) if times else (None, None)
+    if not track.points or track.points[0][0] is None:
+        return None, None
+    return track.points[0][0], track.last_t
 
 
 def paths_geojson(tracks: Sequence[Track], title: str) -> str:
@@ -98,9 +101,8 @@ def outline_placemark(area: SearchArea, name: str = "search area") -> Placemark:
     """The area's outline as an unfilled KML Polygon on the ground."""
     ring = [(deg(p.lon), deg(p.lat)) for p in area.outline]
     return Placemark(name=name, style_url=StyleUrl(url="#area"),
-                     kml_geometry=Polygon(outer_boundary=LinearRing(
-                         geometry=geo.LinearRing([*ring, ring[0]])),
-                         altitude_mode=AltitudeMode.clamp_to_ground))
+                     kml_geometry=Polygon(geometry=geo.Polygon([*ring, ring[0]]),
+                                          altitude_mode=AltitudeMode.clamp_to_ground))
 
 
 def area_style() -> Style:
