@@ -16,7 +16,13 @@ import argparse
 import sys
 
 from gcs_planner.cli import info, live, replay, simulate, sitl
-from gcs_planner.cli.common import EXIT_INCOMPLETE, add_logging_args, setup_logging, version
+from gcs_planner.cli.common import (
+    DEFAULT_METHOD,
+    EXIT_INCOMPLETE,
+    add_logging_args,
+    setup_logging,
+    version,
+)
 from swarm_common import SwarmError
 
 __all__ = ["EXIT_INCOMPLETE", "build_parser", "main", "setup_logging"]
@@ -25,6 +31,8 @@ COMMANDS = (simulate, live, replay, sitl, info)  # in the order `--help` lists t
 
 EXAMPLES = """\
 examples:
+  gcs-planner demo      # what `make demo` flies: paper --scale 0.1 --speedup 40 --seed 1
+  gcs-planner simulate paper --seed 1 --export out   # target list, tracks, QGC plan in out/
   gcs-planner simulate missions/paper.yaml --case 2 --seed 1 --json out.json --plot out.png
   gcs-planner bench missions/paper.yaml --seeds 20 --json bench.json
   gcs-planner demo missions/paper.yaml --scale 0.1 --speedup 40 --out demo-out --view 8080
@@ -38,7 +46,10 @@ examples:
 def build_parser() -> argparse.ArgumentParser:
     """The top-level parser; each command module adds its own subparsers."""
     parser = argparse.ArgumentParser(
-        prog="gcs-planner", description="ACOAPF cooperative-search ground station",
+        prog="gcs-planner",
+        description="Ground station for a UAV swarm's cooperative search: every UAV's agent "
+                    f"decides its next cell each step. Default method: {DEFAULT_METHOD} "
+                    "(ours); --case 1|2 flies the paper's ACOAPF rules, --method a baseline.",
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
     add_logging_args(parser, top=True)

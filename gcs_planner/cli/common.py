@@ -8,15 +8,18 @@ import dataclasses
 import json
 import logging
 import sys
+import textwrap
 from collections.abc import Callable
 from pathlib import Path
 
 from swarm_common.mission import METHODS, Mission, check_budget, load_mission
 
 __all__ = [
+    "DEFAULT_METHOD",
     "EXIT_INCOMPLETE",
     "EXPORT_HELP",
     "FIGURE_HELP",
+    "METHOD_NOTE",
     "SUMMARY_HELP",
     "add_command",
     "add_logging_args",
@@ -31,6 +34,11 @@ __all__ = [
 ]
 
 EXIT_INCOMPLETE = 3  # a vehicle was lost, taken over or failed: not every search completed
+
+# the method a mission flies when it names none (the schema's default), as --help says it
+DEFAULT_METHOD = next(f.default for f in dataclasses.fields(Mission) if f.name == "method")
+METHOD_NOTE = (f"the mission's `method`: {DEFAULT_METHOD} unless the mission names another "
+               "(--case 1|2: the paper's ACOAPF rules)")
 
 SUMMARY_HELP = "write the summary here"
 FIGURE_HELP = "write the paths figure here (and <stem>_coverage.png)"
@@ -85,7 +93,11 @@ def mission_of(args: argparse.Namespace) -> Mission:
 
 def add_command(sub, name: str, func: Callable[[argparse.Namespace], int],
                 **kw) -> argparse.ArgumentParser:
-    """The subcommand `name`, run by `func(args)`; `kw` goes to `add_parser` (help, epilog)."""
+    """The subcommand `name`, run by `func(args)`; `kw` goes to `add_parser` (help, epilog);
+    the one-line help is also what the command's own --help opens with."""
+    if "help" in kw:
+        # a raw formatter (kept for the examples' layout) would not wrap it
+        kw.setdefault("description", textwrap.fill(kw["help"], 79))
     p = sub.add_parser(name, **kw)
     p.set_defaults(func=func)
     return p
@@ -95,10 +107,11 @@ def mission_args(p: argparse.ArgumentParser, *, seed_help: str = "run seed") -> 
     """The arguments every flying command shares: the mission, its seed, case and length."""
     p.add_argument("--seed", type=int, default=1, help=seed_help)
     p.add_argument("--case", type=int, choices=(1, 2),
-                   help="fly the paper's ACOAPF rules, Case 1 or 2 (default: the mission's "
-                        "method and case)")
+                   help="fly the paper's ACOAPF rules, Case 1 or 2, instead of the mission's "
+                        f"method ({DEFAULT_METHOD} unless the mission names another)")
     p.add_argument("--method", choices=METHODS,
-                   help="search method (default: the mission's `method`)")
+                   help=f"search method (default: the mission's `method`, {DEFAULT_METHOD} "
+                        "unless the mission names another)")
     p.add_argument("--steps", type=int, help="decision steps (default: the mission's)")
 
 

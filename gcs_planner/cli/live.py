@@ -11,6 +11,7 @@ from pathlib import Path
 from gcs_planner.cli.common import (
     EXIT_INCOMPLETE,
     EXPORT_HELP,
+    METHOD_NOTE,
     SUMMARY_HELP,
     add_command,
     export_run,
@@ -23,13 +24,16 @@ from gcs_planner.cli.common import (
 from gcs_planner.cli.view import live_view, view_args
 from swarm_common.mission import MissionError, check_budget
 
-__all__ = ["add_parsers", "cmd_demo", "cmd_run", "finish_live", "status_printer"]
+__all__ = ["MAKE_DEMO", "add_parsers", "cmd_demo", "cmd_run", "finish_live", "say_duration",
+           "status_printer"]
 
 
 def add_parsers(sub) -> None:
     """Add `run` and `demo` to the subparsers `sub`."""
     p = add_command(
-        sub, "run", cmd_run, help="fly the mission: one ACOAPF loop per vehicle over MAVLink",
+        sub, "run", cmd_run,
+        help="fly the mission over MAVLink, one agent per vehicle deciding every step; flies "
+             + METHOD_NOTE,
         epilog="example: gcs-planner run missions/small.yaml --connect udpin:127.0.0.1:14550 "
                "--connect udpin:127.0.0.1:14551 --connect udpin:127.0.0.1:14552 "
                "--tlog small.tlog --json small.json",
@@ -62,16 +66,20 @@ def add_parsers(sub) -> None:
 
     p = add_command(
         sub, "demo", cmd_demo,
-        help="start vehicle-sim on loopback UDP and fly the mission against it",
+        help="start vehicle-sim on loopback UDP and fly the mission against it; flies "
+             + METHOD_NOTE,
         epilog="example: gcs-planner demo missions/paper.yaml --scale 0.1 --speedup 40 "
                "--out demo-out")
-    p.add_argument("mission", nargs="?", default="paper",
-                   help="a mission file or a shipped mission's name (default: paper; see "
-                        "`gcs-planner missions`)")
-    p.add_argument("--speedup", type=float, default=10.0,
-                   help="the simulated vehicles' clock against the wall (default 10)")
-    p.add_argument("--scale", type=float, default=1.0,
-                   help="multiply every length of the mission (0.1: 100 m cells for the paper)")
+    p.add_argument("mission", nargs="?",
+                   help="a mission file or a shipped mission's name (see `gcs-planner "
+                        "missions`); without one, what `make demo` flies: paper --scale 0.1 "
+                        "--speedup 40 --seed 1")
+    p.add_argument("--speedup", type=float,
+                   help="the simulated vehicles' clock against the wall (default 10; 40 "
+                        "without a mission)")
+    p.add_argument("--scale", type=float,
+                   help="multiply every length of the mission (0.1: 100 m cells for the "
+                        "paper; default 1, 0.1 without a mission)")
     p.add_argument("--out", default="demo-out", help="folder for the log, summary and figures")
     mission_args(p, seed_help="seed of the sensor noise and the agents' tie-breaking")
     p.add_argument("--json", help="also write the summary here")
@@ -118,6 +126,8 @@ def cmd_run(args) -> int:
             link.close()
         raise
     print(f"listening/connecting on {', '.join(urls)}", file=sys.stderr)
+    if not args.resume:
+        say_duration(mission, args.speedup)
     server = None
     try:
         server, view = live_view(args, mission)
@@ -138,6 +148,13 @@ def cmd_demo(args) -> int:
     """Start vehicle-sim on loopback UDP, fly the mission against it, write to --out."""
     from swarm_common.mission import scaled
 
+    bare = args.mission is None
+    for name, value in ({**MAKE_DEMO} if bare else {"scale": 1.0, "speedup": 10.0}).items():
+        if getattr(args, name) is None:
+            setattr(args, name, value)
+    if bare:
+        print("demo: no mission given: flying what `make demo` flies (paper --scale 0.1 "
+              "--speedup 40 --seed 1; `gcs-planner missions` lists the others)", flush=True)
     mission = mission_of(args)
     if mission.truth is None:
         raise MissionError(f"{args.mission}: truth: missing (the simulator needs it)")
@@ -150,6 +167,7 @@ def cmd_demo(args) -> int:
     print(f"demo: {mission.name}, {len(mission.uavs)} UAVs, {mission.steps} steps, "
           f"cells of {mission.grid.cell_size:g} m, vehicles at {args.speedup:g}x real time; "
           f"output in {out}/", flush=True)
+    say_duration(mission, args.speedup, suggest_scale=args.scale == 1.0)
     server, view = live_view(args, mission)
     try:
         result, files = run_demo(mission, out_dir=out, seed=args.seed, speedup=args.speedup,
@@ -161,6 +179,33 @@ def cmd_demo(args) -> int:
     args.plot = str(out / "paths.png")
     args.export = args.export or str(out)
     return finish_live(args, mission, result, files)
+
+
+LONG_S = 180.0  # a flight longer than this (wall time) is announced with its length
+MAKE_DEMO = {"mission": "paper", "scale": 0.1, "speedup": 40.0}  # as the Makefile flies it
+
+
+def _span(seconds: float) -> str:
+    return f"{seconds / 60:.0f} min" if seconds < 7200 else f"{seconds / 3600:.1f} h"
+
+
+def say_duration(mission, speedup: float, suggest_scale: bool = False) -> None:
+    """Before a long flight (over LONG_S of wall time), say about how long it will take
+    (`gcs_planner.live.duration`), and how long at --scale 0.1 when that is an option."""
+    from gcs_planner.live.duration import flight_seconds
+    from swarm_common.mission import scaled
+
+    vehicle = flight_seconds(mission)
+    wall = vehicle / speedup
+    if wall <= LONG_S:
+        return
+    line = (f"this flight takes about {_span(wall)} of wall time ({_span(vehicle)} of the "
+            f"vehicles' time at {speedup:g}x)")
+    if suggest_scale and mission.grid.cell_size >= 200.0:
+        short = flight_seconds(scaled(mission, 0.1)) / speedup
+        line += (f"; --scale 0.1 flies the same search in cell units in about "
+                 f"{_span(max(short, 60.0))}")
+    print(line, flush=True)
 
 
 def status_printer():

@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from gcs_planner.cli.common import (
+    DEFAULT_METHOD,
     EXPORT_HELP,
     FIGURE_HELP,
     SUMMARY_HELP,
@@ -23,7 +24,10 @@ __all__ = ["add_parsers", "cmd_replay"]
 def add_parsers(sub) -> None:
     """Add `replay` to the subparsers `sub`."""
     p = add_command(
-        sub, "replay", cmd_replay, help="rebuild, score, re-decide or re-play a mission log",
+        sub, "replay", cmd_replay,
+        help="rebuild, score, re-decide or re-play a mission log; --redecide uses the "
+             "method the log says it flew (its SEARCH_MISSION record: "
+             f"{DEFAULT_METHOD} for a mission that names none)",
         epilog="examples: gcs-planner replay demo-out/mission.tlog --mission "
                "demo-out/mission.yaml --json replay.json --redecide\n"
                "          gcs-planner replay demo-out/mission.tlog --out "

@@ -6,8 +6,10 @@ import argparse
 from pathlib import Path
 
 from gcs_planner.cli.common import (
+    DEFAULT_METHOD,
     EXPORT_HELP,
     FIGURE_HELP,
+    METHOD_NOTE,
     SUMMARY_HELP,
     add_command,
     export_run,
@@ -23,7 +25,8 @@ __all__ = ["add_parsers", "cmd_bench", "cmd_simulate"]
 def add_parsers(sub) -> None:
     """Add `simulate` and `bench` to the subparsers `sub`."""
     p = add_command(sub, "simulate", cmd_simulate,
-                    help="headless run against the mission's truth, no MAVLink",
+                    help="headless run against the mission's truth, no MAVLink; flies "
+                         + METHOD_NOTE,
                     epilog="example: gcs-planner simulate missions/paper.yaml --case 2 "
                            "--seed 1 --json out.json --plot out.png")
     p.add_argument("mission")
@@ -32,7 +35,9 @@ def add_parsers(sub) -> None:
     p.add_argument("--export", metavar="DIR", help=EXPORT_HELP + " (tracks: the cell centres)")
 
     p = add_command(sub, "bench", cmd_bench,
-                    help="Monte-Carlo: Case 1, Case 2 and baselines over seeds",
+                    help=f"Monte-Carlo over seeds: every method on the same worlds "
+                         f"({DEFAULT_METHOD}, the default; the paper's ACOAPF Case 1 and 2; "
+                         "the lawnmowers; a random walk)",
                     epilog="examples: gcs-planner bench missions/paper.yaml --seeds 20\n"
                            "          gcs-planner bench missions/bench --seeds 10 --out "
                            "bench.md\n"
@@ -106,7 +111,8 @@ def cmd_bench(args) -> int:
 
         first = rows[0]["mission"]
         mine = [r for r in rows if r["mission"] == first]
-        print(f"figure: {bench_figure(args.plot, mine, f'{first}: {args.seeds} seeds')}")
+        title = f"{first}: every method's mean coverage over {args.seeds} seeds"
+        print(f"figure: {bench_figure(args.plot, mine, title)}")
     if args.json:
         names = [m.name for m in missions]
         data = {"mission": names[0] if len(names) == 1 else names, "rows": rows}

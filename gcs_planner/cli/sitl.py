@@ -5,14 +5,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from gcs_planner.cli.common import add_command, output_args, signing_args
+from gcs_planner.cli.common import METHOD_NOTE, add_command, output_args, signing_args
 from swarm_common.mission import MissionError
 
 __all__ = ["PASSED_ON", "add_parsers", "cmd_sitl"]
 
 PASSED_ON = ("tlog", "json", "plot", "export")  # run's options that sitl hands to `run`
 HELP = ("fly the mission against ArduCopter SITL: one SITL and one search payload per UAV in "
-        "a private network namespace, then `run`")
+        "a private network namespace, then `run`; flies " + METHOD_NOTE)
 EPILOG = ("example: sudo gcs-planner sitl missions/sitl.yaml --tlog sitl.tlog (run's options "
           "after the mission are passed on: --tlog, --json, --plot, --export)")
 

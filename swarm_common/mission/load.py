@@ -35,7 +35,7 @@ from swarm_common.mission.schema import (
     Mission,
     MissionError,
 )
-from swarm_common.mission.shipped import resolve_mission_path
+from swarm_common.mission.shipped import missing_mission_hint, resolve_mission_path
 
 __all__ = ["check_budget", "load_mission", "mission_from_dict"]
 
@@ -277,6 +277,9 @@ def load_mission(path: str | Path) -> Mission:
     path = resolve_mission_path(path)
     try:
         data = load_yaml(read_bounded(path))
+    except FileNotFoundError as exc:
+        raise MissionError(f"{path}: cannot read: {exc.strerror or exc}"
+                           f"{missing_mission_hint(path)}") from None
     except OSError as exc:
         raise MissionError(f"{path}: cannot read: {exc.strerror or exc}") from None
     except LimitError as exc:

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import difflib
 from pathlib import Path
 
-__all__ = ["MISSIONS_DIR", "packaged_missions", "resolve_mission_path"]
+__all__ = ["MISSIONS_DIR", "missing_mission_hint", "packaged_missions", "resolve_mission_path"]
 
 MISSIONS_DIR = Path(__file__).parent.with_name("missions")
 """The missions shipped inside the package (`missions/` at the top of the repository is a
@@ -32,3 +33,15 @@ def resolve_mission_path(path: str | Path) -> Path:
             return shipped
     return path
 
+
+
+def missing_mission_hint(path: str | Path) -> str:
+    """What to add to "cannot read" for a mission file that is not there: the nearest shipped
+    mission's name (difflib), if one is near, and where the list of them is."""
+    name = Path(path).name
+    stem = name[:-5] if name.endswith(".yaml") else name
+    near = difflib.get_close_matches(stem, list(packaged_missions()), n=1, cutoff=0.6)
+    listing = "`gcs-planner missions` lists the shipped missions"
+    if near:
+        return f"; did you mean {near[0]}? ({listing})"
+    return f" (nor is a shipped mission called {stem!r}; {listing})"
