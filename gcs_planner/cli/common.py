@@ -8,17 +8,22 @@ import dataclasses
 import json
 import logging
 import sys
+import textwrap
 from collections.abc import Callable
 from pathlib import Path
 
 from swarm_common.mission import METHODS, Mission, check_budget, load_mission
 
 __all__ = [
+    "DEFAULT_METHOD",
     "EXIT_INCOMPLETE",
+    "EXPORT_HELP",
     "FIGURE_HELP",
+    "METHOD_NOTE",
     "SUMMARY_HELP",
     "add_command",
     "add_logging_args",
+    "export_run",
     "mission_args",
     "mission_of",
     "output_args",
@@ -30,8 +35,16 @@ __all__ = [
 
 EXIT_INCOMPLETE = 3  # a vehicle was lost, taken over or failed: not every search completed
 
+# the method a mission flies when it names none (the schema's default), as --help says it
+DEFAULT_METHOD = next(f.default for f in dataclasses.fields(Mission) if f.name == "method")
+METHOD_NOTE = (f"the mission's `method`: {DEFAULT_METHOD} unless the mission names another "
+               "(--case 1|2: the paper's ACOAPF rules)")
+
 SUMMARY_HELP = "write the summary here"
 FIGURE_HELP = "write the paths figure here (and <stem>_coverage.png)"
+EXPORT_HELP = ("write the run's exports into DIR: targets.csv / .geojson / .kml / .gpx (confirmed "
+               "targets and cells sighted but not confirmed), paths.geojson / .kml, "
+               "coverage.geojson and search.plan (QGroundControl)")
 
 
 def write_json(path: str | Path, data) -> Path:
@@ -42,6 +55,25 @@ def write_json(path: str | Path, data) -> Path:
     tmp.write_text(json.dumps(data, indent=1, sort_keys=False) + "\n", encoding="utf-8")
     tmp.replace(path)
     return path
+
+
+def export_run(folder: str | Path, record, summary: dict, mission: Mission,
+               tracks=None) -> list[Path]:
+    """Write every export of a run into `folder` (each through a temporary file) and say
+    where; `tracks` are the vehicles' reported positions (None headless)."""
+    from gcs_planner.report.exports import build_exports
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, text in build_exports(record, summary, mission, tracks).items():
+        path = folder / name
+        tmp = path.with_name(name + ".tmp")
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(path)
+        written.append(path)
+    print(f"exports: {', '.join(str(p) for p in written)}")
+    return written
 
 
 def mission_of(args: argparse.Namespace) -> Mission:
@@ -64,7 +96,11 @@ def mission_of(args: argparse.Namespace) -> Mission:
 
 def add_command(sub, name: str, func: Callable[[argparse.Namespace], int],
                 **kw) -> argparse.ArgumentParser:
-    """The subcommand `name`, run by `func(args)`; `kw` goes to `add_parser` (help, epilog)."""
+    """The subcommand `name`, run by `func(args)`; `kw` goes to `add_parser` (help, epilog);
+    the one-line help is also what the command's own --help opens with."""
+    if "help" in kw:
+        # a raw formatter (kept for the examples' layout) would not wrap it
+        kw.setdefault("description", textwrap.fill(kw["help"], 79))
     p = sub.add_parser(name, **kw)
     p.set_defaults(func=func)
     return p
@@ -74,10 +110,11 @@ def mission_args(p: argparse.ArgumentParser, *, seed_help: str = "run seed") -> 
     """The arguments every flying command shares: the mission, its seed, case and length."""
     p.add_argument("--seed", type=int, default=1, help=seed_help)
     p.add_argument("--case", type=int, choices=(1, 2),
-                   help="fly the paper's ACOAPF rules, Case 1 or 2 (default: the mission's "
-                        "method and case)")
+                   help="fly the paper's ACOAPF rules, Case 1 or 2, instead of the mission's "
+                        f"method ({DEFAULT_METHOD} unless the mission names another)")
     p.add_argument("--method", choices=METHODS,
-                   help="search method (default: the mission's `method`)")
+                   help=f"search method (default: the mission's `method`, {DEFAULT_METHOD} "
+                        "unless the mission names another)")
     p.add_argument("--steps", type=int, help="decision steps (default: the mission's)")
 
 

@@ -5,7 +5,16 @@ from __future__ import annotations
 import argparse
 import sys
 
-from gcs_planner.cli.common import FIGURE_HELP, SUMMARY_HELP, add_command, output_args, write_json
+from gcs_planner.cli.common import (
+    DEFAULT_METHOD,
+    EXPORT_HELP,
+    FIGURE_HELP,
+    SUMMARY_HELP,
+    add_command,
+    export_run,
+    output_args,
+    write_json,
+)
 from gcs_planner.cli.view import spread, view_args
 from swarm_common.mission import MissionError, load_mission
 
@@ -15,7 +24,10 @@ __all__ = ["add_parsers", "cmd_replay"]
 def add_parsers(sub) -> None:
     """Add `replay` to the subparsers `sub`."""
     p = add_command(
-        sub, "replay", cmd_replay, help="rebuild, score, re-decide or re-play a mission log",
+        sub, "replay", cmd_replay,
+        help="rebuild, score, re-decide or re-play a mission log; --redecide uses the "
+             "method the log says it flew (its SEARCH_MISSION record: "
+             f"{DEFAULT_METHOD} for a mission that names none)",
         epilog="examples: gcs-planner replay demo-out/mission.tlog --mission "
                "demo-out/mission.yaml --json replay.json --redecide\n"
                "          gcs-planner replay demo-out/mission.tlog --out "
@@ -29,6 +41,8 @@ def add_parsers(sub) -> None:
                    help="score against --mission even when the log flew another mission "
                         "(a warning instead of exit 2)")
     output_args(p, json=SUMMARY_HELP, plot=FIGURE_HELP)
+    p.add_argument("--export", metavar="DIR",
+                   help=EXPORT_HELP + "; needs --mission (its P_D, P_F and homes)")
     p.add_argument("--redecide", action="store_true",
                    help="re-decide every logged step with fresh agents; exit 1 on divergence")
     p.add_argument("--out", metavar="URL", help="re-emit the vehicles' traffic to this link")
@@ -44,6 +58,9 @@ def cmd_replay(args) -> int:
     from gcs_planner.report.summary import format_summary, summarize
 
     mission = load_mission(args.mission) if args.mission else None
+    if args.export and mission is None:
+        raise MissionError("--export needs --mission (its P_D and P_F fuse the logged scans, "
+                           "its homes are the rally points)")
     timeline = read_log(args.log, progress=_log_progress(args.log))
     for w in timeline.warnings:
         print(f"gcs-planner: warning: {w}", file=sys.stderr)
@@ -76,6 +93,8 @@ def cmd_replay(args) -> int:
 
         for p in write_figures(args.plot, record=record, summary=summary, truth=truth):
             print(f"figure: {p}")
+    if args.export:
+        export_run(args.export, record, summary, mission, timeline.tracks)
     code = 0
     if args.redecide:
         if mission is None:

@@ -64,10 +64,13 @@ class Runtime:
 
     def __init__(self, mission: Mission, seed: int, *, log: Callable[[str], None],
                  on_traffic: Callable[[float, bytes], None] | None = None,
-                 signing_key: bytes | None = None, setup_signing: bool = False):
+                 signing_key: bytes | None = None, setup_signing: bool = False,
+                 signing_clock: Callable[[], float] | None = None):
         """`signing_key`: sign every packet and drop (and count) unsigned or badly signed
         ones; with `setup_signing` each vehicle is first given the key with SETUP_SIGNING
-        (its unsigned heartbeats are then used only to find it until it signs)."""
+        (its unsigned heartbeats are then used only to find it until it signs);
+        `signing_clock`: Unix time now for the signing timestamps (the edge's wall clock),
+        else the runtime's `now`."""
         self.signing_key = signing_key
         self.setup_signing = setup_signing and signing_key is not None
         if mission.truth is not None:
@@ -82,7 +85,8 @@ class Runtime:
         self._hint_at: float | None = None  # when next to say who is still unheard
         self.interrupted: str | None = None
         self.net = Links(clock=self._clock, log=log, on_traffic=on_traffic,
-                         signing_key=signing_key, setup_signing=self.setup_signing)
+                         signing_key=signing_key, setup_signing=self.setup_signing,
+                         signing_clock=signing_clock)
         self.per_vehicle = Vehicles(mission=mission, grid=self.grid, net=self.net, log=log)
         self.dispatch = Dispatch(vehicles=self.vehicles, net=self.net, clock=self._clock,
                                  log=log, heartbeat_timeout=mission.planner.heartbeat_timeout_s,
@@ -149,7 +153,10 @@ class Runtime:
             return
         src = msg.get_srcSystem()
         mtype = msg.get_type()
-        self.per_vehicle.note_scan_source(src, msg, link_id, source)
+        if not self.per_vehicle.scan_source_ok(src, msg, link_id, source):
+            # a scan from a second source: reported once, counted with the others, ignored
+            self.second_sources[src] = self.second_sources.get(src, 0) + 1
+            return
         if msg.get_srcComponent() != v.compid and mtype not in _ANY_COMPONENT:
             return  # another component of that vehicle (camera, gimbal ...)
         if mtype == "HEARTBEAT":

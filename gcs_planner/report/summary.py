@@ -41,7 +41,8 @@ from swarm_common.grid import footprint_offsets
 from swarm_common.limits import printable
 from swarm_common.mission import Event, Target, Threat, Truth
 
-__all__ = ["SUMMARY_KEYS", "coverage_curve", "format_summary", "stopped_step", "summarize"]
+__all__ = ["SUMMARY_KEYS", "coverage_curve", "format_summary", "method_label", "stopped_step",
+           "summarize"]
 
 SUMMARY_KEYS = (
     "mission", "coverage", "coverage_curve", "targets_total", "targets_found",
@@ -291,7 +292,8 @@ def summarize(record: MissionRecord, truth: Truth | None = None,
     return out
 
 
-def _method_label(summary: dict) -> str:
+def method_label(summary: dict) -> str:
+    """The method flown, as figures and exports name it: `sweep`, `ACOAPF case 2`, ..."""
     method = summary.get("method", "acoapf")
     return f"ACOAPF case {summary['case']}" if method == "acoapf" else method
 
@@ -306,7 +308,7 @@ def format_summary(summary: dict) -> str:
     marks = [k for k in (50, 100, 200) if k < len(curve)]
     stopped = summary.get("stopped_at_step")
     lines = [
-        f"mission {printable(str(summary['mission']))}: {_method_label(summary)}, "
+        f"mission {printable(str(summary['mission']))}: {method_label(summary)}, "
         f"seed {summary['seed']}, "
         f"{summary['vehicles']} UAVs, {summary['steps']} steps"
         + ("" if stopped is None else f", STOPPED at step {stopped} (nothing after it)"),
