@@ -87,6 +87,9 @@ LANE_METHODS = ("lawnmower-lanes", "lawnmower-replan")
 # The record of one decision (a UAV's step: cell, rule, scan; ~700 B measured) and the
 # summary's per-step arrays.
 DECISION_BYTES = 1024
+# The record keeps each scan's detections (the exports read them): about p_false of its
+# footprint, ~110 B a detected cell measured (a tuple of two ints in a tuple)
+DETECTION_BYTES = 128
 # Seconds of one decision, by method: sweep 0.6 - 1.0 ms on the paper's mission, the paper's
 # rules and the baselines 0.2 - 0.5 ms.
 DECISION_S = {"sweep": 1.0e-3}
@@ -260,8 +263,8 @@ class Estimate:
 
 
 def estimate(*, cols: int, rows: int, cell_size: float, radius: float, d_t: float, uavs: int,
-             steps: int, method: str = "sweep", threats: int = 0,
-             share: bool = True) -> Estimate:
+             steps: int, method: str = "sweep", threats: int = 0, share: bool = True,
+             p_false: float = 0.1) -> Estimate:
     """Memory and time of one run of `method`, from the product of grid cells, UAVs, steps,
     footprint and threats; no array is made (the coefficients are the constants above)."""
     cells = cols * rows
@@ -269,6 +272,8 @@ def estimate(*, cols: int, rows: int, cell_size: float, radius: float, d_t: floa
     plural = "s" if uavs != 1 else ""
     per_uav = MAP_BYTES.get(method, MAP_BYTES_DEFAULT)
     per_run = SHARED_CELL_BYTES + SCRATCH_CELL_BYTES
+    footprint = footprint_cells(radius / cell_size)
+    detected = footprint * p_false
     memory = [
         (cells * (uavs * per_uav + per_run), "grid.cols, grid.rows, uavs",
          f"{cols} x {rows} cells for {uavs} UAV{plural} ({method}: {per_uav} B a cell for "
@@ -276,6 +281,9 @@ def estimate(*, cols: int, rows: int, cell_size: float, radius: float, d_t: floa
         (decisions * DECISION_BYTES, "steps, uavs",
          f"{steps} steps x {uavs} UAV{plural} = {decisions:.3g} decisions (about "
          f"{DECISION_BYTES} B of record each)"),
+        (decisions * detected * DETECTION_BYTES, "steps, uavs, sensor.radius, sensor.p_false",
+         f"{decisions:.3g} scans kept with about {detected:.3g} detections each ({footprint} "
+         f"footprint cells at P_F {p_false:g})"),
     ]
     if method in LANE_METHODS:
         lane_every = max(2 * int(math.floor(radius / cell_size + 1e-9)), 1)
@@ -284,7 +292,6 @@ def estimate(*, cols: int, rows: int, cell_size: float, radius: float, d_t: floa
                        "grid.cols, grid.rows, sensor.radius",
                        f"{method}: {cols} x {rows} cells in lanes every {lane_every} cells "
                        f"(about {ROUTE_BYTES} B a lane cell, {copies} copies)"))
-    footprint = footprint_cells(radius / cell_size)
     reach = footprint_cells(d_t / cell_size)
     hearers = uavs if share else 1
     base = DECISION_S.get(method, DECISION_S_DEFAULT)
@@ -315,7 +322,8 @@ def estimate(*, cols: int, rows: int, cell_size: float, radius: float, d_t: floa
 
 def budget_problem(*, cols: int, rows: int, cell_size: float, radius: float, d_t: float,
                    uavs: int, steps: int, methods: tuple[str, ...] = ("sweep",),
-                   threats: int = 0, share: bool = True) -> tuple[str, str] | None:
+                   threats: int = 0, share: bool = True,
+                   p_false: float = 0.1) -> tuple[str, str] | None:
     """(fields, complaint) for a mission beyond what can be flown here, or None. Each of
     `methods` is estimated (a benchmark runs them all); the one furthest over the budget,
     memory or time, is reported, naming the fields its largest part grows with."""
@@ -335,7 +343,8 @@ def budget_problem(*, cols: int, rows: int, cell_size: float, radius: float, d_t
     worst: tuple[float, str, str] | None = None
     for method in methods:
         e = estimate(cols=cols, rows=rows, cell_size=cell_size, radius=radius, d_t=d_t,
-                     uavs=uavs, steps=steps, method=method, threats=threats, share=share)
+                     uavs=uavs, steps=steps, method=method, threats=threats, share=share,
+                     p_false=p_false)
         for over, total, parts, unit, budget in (
                 (e.memory / MEMORY_BUDGET_BYTES, e.memory, e.memory_parts, _bytes,
                  _bytes(MEMORY_BUDGET_BYTES) + " of memory"),

@@ -133,6 +133,26 @@ def test_bench_steps_and_method_overrides_are_held_to_the_budget(tmp_path):
         result["err"], result
 
 
+def test_the_scans_kept_count_with_their_footprint(tmp_path):
+    """Per step the footprint: the record keeps every scan's detections (about P_F of the
+    footprint), so a wide, noisy sensor over many steps is refused though its decisions fit
+    in the time."""
+    data = yaml.safe_load(SMALL.read_text())
+    data.update(grid={"cols": 300, "rows": 300, "cell_size": 10.0}, steps=2000,
+                sensor={"radius": 1200.0, "p_detect": 0.9, "p_false": 0.5},
+                acoapf={"d_t": 30.0, "d_0": 5.0, "d_m": 30.0, "d_min": 5.0},
+                truth={"targets": [{"x": 100, "y": 100}], "threats": []},
+                uavs=[{"sysid": 1, "cell": [100, 0]}, {"sysid": 2, "cell": [200, 0]}])
+    path = tmp_path / "wide.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(MissionError, match=r"steps, uavs, sensor.radius, sensor.p_false: "
+                                           r"4e\+03 scans kept with about 2.26e\+04 detections"):
+        load_mission(path)
+    data["sensor"]["p_false"] = 0.01
+    path.write_text(yaml.safe_dump(data))
+    assert load_mission(path).steps == 2000
+
+
 def test_every_shipped_mission_and_every_method_fits():
     methods = ("sweep", "acoapf", "lawnmower", "lawnmower-lanes", "lawnmower-replan", "random")
     for name, path in packaged_missions().items():
@@ -150,7 +170,8 @@ def test_the_estimate_grows_with_each_product():
     base = dict(cols=100, rows=100, cell_size=100.0, radius=300.0, d_t=300.0, uavs=10,
                 steps=200)
     e = limits.estimate(**base)
-    assert limits.estimate(**{**base, "cols": 200}).memory > 1.9 * e.memory - 2e6  # cells
+    grid = e.memory_parts[0][0]  # the grid-sized arrays: twice the cells, twice the bytes
+    assert limits.estimate(**{**base, "cols": 200}).memory - e.memory == pytest.approx(grid)
     assert limits.estimate(**{**base, "steps": 400}).seconds > 1.9 * e.seconds  # steps
     assert limits.estimate(**{**base, "radius": 3000.0}).seconds > 3 * e.seconds  # footprint
     assert limits.estimate(**{**base, "uavs": 20}).memory > e.memory  # agents

@@ -296,7 +296,8 @@ def check_budget(mission: Mission, source: str = "<mission>",
                              radius=mission.sensor.radius, d_t=mission.acoapf.d_t,
                              uavs=len(mission.uavs), steps=mission.steps,
                              methods=methods or (mission.method,), threats=threats,
-                             share=mission.acoapf.share == "observations")
+                             share=mission.acoapf.share == "observations",
+                             p_false=mission.sensor.p_false)
     if problem is not None:
         raise MissionError(f"{source}: {problem[0]}: {problem[1]}")
 
