@@ -17,7 +17,8 @@ this machine can fly: every refusal is a `MissionError` naming the file and the 
   most `MEMORY_BUDGET_BYTES` of memory and `TIME_BUDGET_S` of a headless run. Each
   coefficient below was measured (tracemalloc, a timed headless run) and rounded up; the
   memory counts every grid-sized array a UAV's agent holds, the largest grid-wide scratch
-  array a step makes, and the record a run keeps per decision.
+  array a step makes, the record a run keeps per decision (with its scans' detections) and
+  the exports made from it.
 
 Pure: no I/O here except reading the file, bounded, in `read_bounded`.
 """
@@ -90,6 +91,14 @@ DECISION_BYTES = 1024
 # The record keeps each scan's detections (the exports read them): about p_false of its
 # footprint, ~110 B a detected cell measured (a tuple of two ints in a tuple)
 DETECTION_BYTES = 128
+# The exports (demo always, the others with --export): each searched cell a polygon merged by
+# shapely (~1.05 KB a searched cell measured, 160,000 cells 58 % searched), int64 evidence
+# maps (24 B a cell), every scan's footprint at once (17 B a cell of it); ~40 us of CPU a
+# searched cell. The searched cells are at most the cells, and at most the footprints flown.
+EXPORT_SEARCHED_BYTES = 1280
+EXPORT_CELL_BYTES = 24
+EXPORT_FOOTPRINT_BYTES = 17
+EXPORT_SEARCHED_S = 4.0e-5
 # Seconds of one decision, by method: sweep 0.6 - 1.0 ms on the paper's mission, the paper's
 # rules and the baselines 0.2 - 0.5 ms.
 DECISION_S = {"sweep": 1.0e-3}
@@ -274,6 +283,7 @@ def estimate(*, cols: int, rows: int, cell_size: float, radius: float, d_t: floa
     per_run = SHARED_CELL_BYTES + SCRATCH_CELL_BYTES
     footprint = footprint_cells(radius / cell_size)
     detected = footprint * p_false
+    searched = min(cells, decisions * footprint)
     memory = [
         (cells * (uavs * per_uav + per_run), "grid.cols, grid.rows, uavs",
          f"{cols} x {rows} cells for {uavs} UAV{plural} ({method}: {per_uav} B a cell for "
@@ -284,6 +294,10 @@ def estimate(*, cols: int, rows: int, cell_size: float, radius: float, d_t: floa
         (decisions * detected * DETECTION_BYTES, "steps, uavs, sensor.radius, sensor.p_false",
          f"{decisions:.3g} scans kept with about {detected:.3g} detections each ({footprint} "
          f"footprint cells at P_F {p_false:g})"),
+        (searched * EXPORT_SEARCHED_BYTES + cells * EXPORT_CELL_BYTES
+         + decisions * footprint * EXPORT_FOOTPRINT_BYTES, "grid.cols, grid.rows, steps, uavs",
+         f"the exports: up to {searched:.3g} searched cells as polygons (about "
+         f"{EXPORT_SEARCHED_BYTES} B each)"),
     ]
     if method in LANE_METHODS:
         lane_every = max(2 * int(math.floor(radius / cell_size + 1e-9)), 1)
@@ -308,6 +322,8 @@ def estimate(*, cols: int, rows: int, cell_size: float, radius: float, d_t: floa
          "grid.cols, grid.rows, uavs",
          f"the maps of {cols} x {rows} cells for {uavs} UAV{plural}"),
     ]
+    time.append((searched * EXPORT_SEARCHED_S, "grid.cols, grid.rows, steps, uavs",
+                 f"the exports: up to {searched:.3g} searched cells merged"))
     if threats:
         time.append((decisions * threats * per_threat, "truth.threats, steps, uavs",
                      f"{decisions:.3g} decisions x {threats} threats"))
