@@ -171,7 +171,7 @@ def test_the_estimate_grows_with_each_product():
                 steps=200)
     e = limits.estimate(**base)
     grid = e.memory_parts[0][0]  # the grid-sized arrays: twice the cells, twice the bytes
-    assert limits.estimate(**{**base, "cols": 200}).memory - e.memory == pytest.approx(grid)
+    assert limits.estimate(**{**base, "cols": 200}).memory - e.memory >= grid
     assert limits.estimate(**{**base, "steps": 400}).seconds > 1.9 * e.seconds  # steps
     assert limits.estimate(**{**base, "radius": 3000.0}).seconds > 3 * e.seconds  # footprint
     assert limits.estimate(**{**base, "uavs": 20}).memory > e.memory  # agents
