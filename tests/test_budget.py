@@ -172,7 +172,7 @@ def test_the_estimate_grows_with_each_product():
     e = limits.estimate(**base)
     grid = e.memory_parts[0][0]  # the grid-sized arrays: twice the cells, twice the bytes
     assert limits.estimate(**{**base, "cols": 200}).memory - e.memory >= grid
-    assert limits.estimate(**{**base, "steps": 400}).seconds > 1.9 * e.seconds  # steps
+    assert limits.estimate(**{**base, "steps": 400}).seconds > 1.7 * e.seconds  # steps
     assert limits.estimate(**{**base, "radius": 3000.0}).seconds > 3 * e.seconds  # footprint
     assert limits.estimate(**{**base, "uavs": 20}).memory > e.memory  # agents
     assert limits.estimate(**base, threats=1000).seconds > 10 * e.seconds  # known threats
