@@ -8,10 +8,13 @@ Mixed into `SimVehicle` beside `handlers.MavlinkHandlers`, after ArduPilot's
   MISSION_ITEM_INT
   (or MISSION_ITEM) -> MISSION_ACK. A request is re-sent after a second without the item
   asked for, the upload is cancelled after 8 s of silence (MAV_MISSION_OPERATION_CANCELLED),
-  an item out of turn is answered MAV_MISSION_INVALID_SEQUENCE, and an item ArduPilot would
-  refuse (command, frame, coordinates) ends the upload with that error. What was stored
-  stays until an upload completes: the new list replaces it whole (ArduPilot writes mission
-  items to storage as they arrive; a failed upload there can leave a partial mission);
+  an item out of turn (a duplicate) is answered MAV_MISSION_INVALID_SEQUENCE and the upload
+  goes on, and an item ArduPilot would refuse (command, frame, coordinates) ends the upload
+  with that error. A new MISSION_COUNT from the uploader starts it again; from anyone else
+  (or an item from anyone else) it is answered MAV_MISSION_DENIED while one is under way.
+  What was stored stays until an upload completes: the new list replaces it whole
+  (ArduPilot writes mission items to storage as they arrive; a failed upload there can leave
+  a partial mission);
 - download: MISSION_REQUEST_LIST -> MISSION_COUNT -> MISSION_REQUEST_INT (or
   MISSION_REQUEST) per item -> MISSION_ITEM_INT (or MISSION_ITEM). Item 0 of the MISSION
   type is home, as on ArduPilot, so an empty mission counts 1;
@@ -219,6 +222,11 @@ class MissionHandlers:
         if asked is None:
             return
         src, mtype = asked
+        busy = self._uploads.get(mtype)
+        if busy is not None and busy.src != src:
+            # ArduPilot lets the uploader start again; anyone else waits until it is done
+            self._mission_ack(src, _m.MAV_MISSION_DENIED, mtype)
+            return
         if msg.count > MAX_ITEMS[mtype] + (1 if mtype == MISSION else 0):
             self._mission_ack(src, _m.MAV_MISSION_NO_SPACE, mtype)
             return
@@ -244,7 +252,12 @@ class MissionHandlers:
             self._mission_ack(src, _m.MAV_MISSION_ERROR, it.mission_type)
             return
         if it.seq != len(up.items):
+            # a duplicate or a late item: refused, but the upload goes on (ArduPilot asks
+            # for the item it wants again after its second)
             self._mission_ack(src, _m.MAV_MISSION_INVALID_SEQUENCE, it.mission_type)
+            return
+        if src != up.src:
+            self._mission_ack(src, _m.MAV_MISSION_DENIED, it.mission_type)
             return
         result = self._check_item(it, it.mission_type)
         if result != _m.MAV_MISSION_ACCEPTED:

@@ -14,6 +14,20 @@ be on the vehicle (a newer list replaces one not yet sent; one being sent is fin
 first, then the newer one goes), `handle(msg, now)` takes the vehicle's MISSION_REQUEST_INT
 / MISSION_REQUEST / MISSION_ACK of mission_type FENCE, `tick(now)` re-sends MISSION_COUNT
 after `timeout` seconds of silence (up to `retries` times), and `outbox` holds what to send.
+
+What a MISSION_ACK means depends on when it comes, as ArduPilot's `MissionItemProtocol`
+sends them (vehicle-sim does the same). Every request is answered, a re-sent one too (the
+item may have been lost), so a planner that answers late sends an item twice; the vehicle
+answers the second copy MAV_MISSION_INVALID_SEQUENCE and goes on asking for the next item:
+that ack ends nothing. MAV_MISSION_OPERATION_CANCELLED (the vehicle had no item for 8 s of
+its own time: a starved planner, or a lost burst) and MAV_MISSION_ERROR before the last
+item went out (an item that arrived after the vehicle stopped receiving) mean the vehicle
+dropped the upload: it starts again, up to `retries` times; one of these before the vehicle
+has asked for an item of the current attempt answers an item of an earlier one, and an
+ACCEPTED before the last item went out is an earlier upload's: both are ignored. Every
+other ack is the vehicle's verdict (NO_SPACE or DENIED to the MISSION_COUNT, an item it
+cannot take, ERROR to the whole list). Results are logged by their enum names
+(`MAV_MISSION_NO_SPACE`).
 """
 
 from __future__ import annotations
@@ -24,10 +38,19 @@ from dataclasses import dataclass, field
 from swarm_common.dialect import mavlink
 from swarm_common.grid import GridFrame
 
-__all__ = ["FenceItem", "FenceUpload", "plan_fence"]
+__all__ = ["FenceItem", "FenceUpload", "mission_result_name", "plan_fence"]
 
 ML = mavlink()
 FENCE = ML.MAV_MISSION_TYPE_FENCE
+# the vehicle dropped the upload (it stays ready for a new MISSION_COUNT): start again
+_DROPPED = {ML.MAV_MISSION_OPERATION_CANCELLED, ML.MAV_MISSION_ERROR}
+
+
+def mission_result_name(result: int) -> str:
+    """`MAV_MISSION_INVALID_SEQUENCE` for 13; a number outside the enum as `MAV_MISSION_RESULT
+    99`."""
+    entry = ML.enums["MAV_MISSION_RESULT"].get(result)
+    return entry.name if entry is not None else f"MAV_MISSION_RESULT {result}"
 
 
 @dataclass(frozen=True)
@@ -72,6 +95,9 @@ class FenceUpload:
     _next: tuple[FenceItem, ...] | None = None
     _last: float = 0.0
     _tries: int = 0
+    _asked: bool = False  # the vehicle asked for an item of the current attempt
+    _sent_last: bool = False  # ... and the last item went out in it
+    _cancelled: int = 0  # attempts the vehicle dropped (cancelled) in this upload
 
     @property
     def busy(self) -> bool:
@@ -88,11 +114,12 @@ class FenceUpload:
         self._start(items, now)
 
     def _start(self, items: tuple[FenceItem, ...], now: float) -> None:
-        self._sending, self._next, self._tries = items, None, 0
+        self._sending, self._next, self._tries, self._cancelled = items, None, 0, 0
         self._count(now)
 
     def _count(self, now: float) -> None:
         self._last = now
+        self._asked = self._sent_last = False
         self.outbox.append(ML.MAVLink_mission_count_message(self.sysid, self.compid,
                                                             len(self._sending), FENCE))
 
@@ -105,6 +132,8 @@ class FenceUpload:
             if not 0 <= seq < len(self._sending):
                 return
             self._last = now
+            self._asked = True
+            self._sent_last = self._sent_last or seq == len(self._sending) - 1
             it = self._sending[seq]
             # MISSION_ITEM_INT whichever request came (MISSION_REQUEST is deprecated and
             # ArduPilot sends it; answered with the float MISSION_ITEM, the coordinates
@@ -113,27 +142,49 @@ class FenceUpload:
                 self.sysid, self.compid, seq, ML.MAV_FRAME_GLOBAL, it.command, 0, 1,
                 it.param1, 0, 0, 0, it.lat, it.lon, 0, FENCE))
         elif mtype == "MISSION_ACK":
-            sent = self._sending
-            self._sending = None
-            if msg.type == ML.MAV_MISSION_ACCEPTED:
-                self.stored = sent
-                if self.on_done is not None:
-                    self.on_done(self.sysid, sent)
-            else:
-                self.failed = sent
-                self.log(f"UAV {self.sysid}: fence upload refused (MAV_MISSION_RESULT "
-                         f"{msg.type})")
-            if self._next is not None:
-                self._start(self._next, now)
+            self._ack(msg.type, now)
+
+    def _ack(self, result: int, now: float) -> None:
+        if result == ML.MAV_MISSION_INVALID_SEQUENCE:
+            return  # a duplicate item: the vehicle goes on and asks for the one it wants
+        if result == ML.MAV_MISSION_ACCEPTED:
+            if self._sent_last:
+                self._finish(now, stored=True)
+            return  # an earlier upload's
+        if result in _DROPPED and not (result == ML.MAV_MISSION_ERROR and self._sent_last):
+            if not self._asked:
+                return  # the answer to an item of an earlier attempt
+            self._cancelled += 1
+            name = mission_result_name(result)
+            if self._cancelled > self.retries:
+                self.log(f"UAV {self.sysid}: fence upload cancelled by the vehicle ({name}) "
+                         f"{self._cancelled} times; given up")
+                self._finish(now, stored=False)
+                return
+            self.log(f"UAV {self.sysid}: fence upload cancelled by the vehicle ({name}); "
+                     "sending it again")
+            self._count(now)
+            return
+        self.log(f"UAV {self.sysid}: fence upload refused ({mission_result_name(result)})")
+        self._finish(now, stored=False)
+
+    def _finish(self, now: float, stored: bool) -> None:
+        sent, self._sending = self._sending, None
+        if stored:
+            self.stored = sent
+            if self.on_done is not None:
+                self.on_done(self.sysid, sent)
+        else:
+            self.failed = sent
+        if self._next is not None:
+            self._start(self._next, now)
 
     def tick(self, now: float) -> None:
         if self._sending is None or now - self._last < self.timeout:
             return
         if self._tries >= self.retries:
             self.log(f"UAV {self.sysid}: fence upload unanswered, given up")
-            self.failed, self._sending = self._sending, None
-            if self._next is not None:
-                self._start(self._next, now)
+            self._finish(now, stored=False)
             return
         self._tries += 1
         self._count(now)
