@@ -64,6 +64,9 @@ class Dispatch:
             self._tell_once(("commands", src, msg.target_system),
                             f"link {name}: system {src} is commanding UAV {msg.target_system}"
                             f" ({mtype}): another ground station")
+            # (with signing on, only a packet signed with our key gets this far)
+            self.vehicles[msg.target_system].seen_command(
+                mtype, f"system {src} component {msg.get_srcComponent()} on {name}")
         if v is not None and self.signing_key is not None and not self._signing_ok(
                 link_id, msg, source):
             return None

@@ -74,7 +74,8 @@ class Reporting:
             self._takeovers_told.add(v.sysid)
             others = ", ".join(f"system {s} on {name}" for s, name in
                                sorted(other_gcs.items()))
-            self.log(f"UAV {v.sysid}: taken over ({v.taken_over}); "
+            seen = f"seen commanding it: {v.commanded_by}; " if v.commanded_by else ""
+            self.log(f"UAV {v.sysid}: taken over ({v.taken_over}); {seen}"
                      + (f"other ground stations heard: {others}" if others else
                         "no other ground station heard: its pilot or a failsafe"))
 

@@ -8,9 +8,18 @@ Take-overs. From ARMING on, the planner alone asks for modes; so a vehicle that 
 GUIDED (or, returning, the end action's mode) without being asked, or disarms, or starts
 landing while searching, was taken over: by its pilot, a failsafe or another ground
 station. It goes to TAKEN_OVER at once and is never commanded again (the runtime reports
-who else was heard); the others carry on. A POSITION_TARGET_LOCAL_NED echo matching none of
-the recent targets this planner sent is reported as another station's target
-(`foreign_targets`).
+who else was heard); the others carry on.
+
+So does a searching vehicle flying to a guided target this planner did not send: its
+POSITION_TARGET_LOCAL_NED (or POSITION_TARGET_GLOBAL_INT) feedback matches none of the last
+`TARGETS_KEPT` distinct targets sent (within `TARGET_MATCH_M`: float32 and ArduPilot's
+centimetres; a resent or late target of ours is one of them), or is no position target at
+all (the planner sends nothing else), once the vehicle has echoed our latest target or
+twice `command_timeout_s` have passed since it went out (before that, an echo may still be
+of what the vehicle flew before it: its take-off, or the target of a planner before a
+resume; a lost target is resent after `command_timeout_s`). Another station's
+SET_POSITION_TARGET_* to it, seen on a shared link (`seen_command`), takes it over at once,
+naming the sender. A lost packet never does: it makes no echo.
 """
 
 from __future__ import annotations
@@ -20,9 +29,9 @@ import math
 from gcs_planner.live.protocol.sequence import GUIDED, LAND, LOITER, RTL, SEQUENCE, State
 from swarm_common.ardupilot import COPTER_MODES
 from swarm_common.dialect import mavlink
-from swarm_common.geo import LatLon
+from swarm_common.geo import LatLon, latlon_to_ne
 
-__all__ = ["HANDLERS", "MessageHandlers"]
+__all__ = ["HANDLERS", "TARGETS_KEPT", "TARGET_MATCH_M", "MessageHandlers"]
 
 ML = mavlink()
 
@@ -32,6 +41,10 @@ _RESULTS = {ML.MAV_RESULT_ACCEPTED: "ACCEPTED", ML.MAV_RESULT_TEMPORARILY_REJECT
             "UNSUPPORTED", ML.MAV_RESULT_FAILED: "FAILED", ML.MAV_RESULT_IN_PROGRESS: "IN_PROGRESS"}
 # the states in which only this planner changes the vehicle's mode or arming
 _OURS = {State.ARMING, State.TAKEOFF, State.CLIMBING, State.SEARCHING, State.RETURNING}
+TARGET_MATCH_M = 1.0  # an echo this close to a target sent is that target (float32, cm)
+TARGETS_KEPT = 8  # distinct targets sent lately, which a late echo may still show
+_POSITION_IGNORED = 0x7  # POSITION_TARGET_TYPEMASK X, Y or Z ignored: no position target
+_VELOCITY_IGNORED = 0x38
 
 
 class MessageHandlers:
@@ -66,13 +79,24 @@ class MessageHandlers:
             why = "disarmed"
         elif self.state is State.SEARCHING and self.landed_state == ML.MAV_LANDED_STATE_LANDING:
             why = "landing"
-        if why is None:
-            return
-        text = f" (vehicle said: {self.last_text!r})" if self.last_text else ""
+        if why is not None:
+            self._take_over(why)
+
+    def _take_over(self, why: str, said: bool = True) -> None:
+        """Out of the search, never commanded again; `said`: quote the vehicle's last
+        STATUSTEXT (a mode change or a failsafe says why there; a guided target does not)."""
+        text = f" (vehicle said: {self.last_text!r})" if said and self.last_text else ""
         self.log(f"UAV {self.sysid}: TAKEN OVER in {self.state.value}: {why}, not asked by "
                  f"this planner{text}; out of the search, no longer commanded")
         self.taken_over = why
         self._enter(State.TAKEN_OVER)
+
+    def seen_command(self, mtype: str, who: str) -> None:
+        """Another station's `mtype` to this vehicle, seen on a shared link: its position
+        target takes a searching vehicle over (ArduCopter obeys any station's)."""
+        self.commanded_by = f"{who} ({mtype})"
+        if mtype.startswith("SET_POSITION_TARGET") and self.state is State.SEARCHING:
+            self._take_over(f"{mtype} from {who}", said=False)
 
     def _on_ack(self, msg) -> None:
         p = self.pending
@@ -137,16 +161,50 @@ class MessageHandlers:
 
     def _on_target(self, msg) -> None:
         self.target_echo = echo = (msg.x, msg.y, msg.z)
+        if msg.type_mask & _POSITION_IGNORED:
+            self._judge_target(None, self._not_a_position(msg))
+        else:
+            self._judge_target(echo, f"N {echo[0]:.1f} E {echo[1]:.1f} D {echo[2]:.1f}")
+
+    def _on_target_global(self, msg) -> None:
+        if self.origin is None:
+            return
+        if msg.type_mask & _POSITION_IGNORED:
+            self._judge_target(None, self._not_a_position(msg))
+            return
+        ll = LatLon(msg.lat_int * 1e-7, msg.lon_int * 1e-7)
+        north, east = latlon_to_ne(self.origin, ll)
+        self._judge_target((north, east), f"N {north:.1f} E {east:.1f} (lat {ll.lat:.7f} "
+                                          f"lon {ll.lon:.7f})")
+
+    @staticmethod
+    def _not_a_position(msg) -> str:
+        if msg.type_mask & _VELOCITY_IGNORED:
+            return f"type_mask 0x{msg.type_mask:04X}, no position"
+        return f"velocity {msg.vx:.1f}, {msg.vy:.1f}, {msg.vz:.1f} m/s, no position"
+
+    def _judge_target(self, point: tuple[float, ...] | None, where: str) -> None:
+        """The vehicle's guided target (`point`: north, east[, down] in its frame; None for
+        one that is no position): ours, an echo from before our latest, or another hand's."""
         if self.state is not State.SEARCHING or not self._sent_targets:
             return
-        if any(math.dist(echo, t) < 1.0 for t in self._sent_targets):
-            return
-        if self._last_foreign is None or math.dist(echo, self._last_foreign) >= 1.0:
-            self.foreign_targets += 1
-            self.log(f"UAV {self.sysid}: flying to a position target this planner did not "
-                     f"send: N {echo[0]:.1f} E {echo[1]:.1f} D {echo[2]:.1f} (another "
-                     "ground station?)")
-        self._last_foreign = echo
+        if point is not None:
+            def near(t):
+                return math.dist(point, t[:len(point)]) < TARGET_MATCH_M
+
+            if near(self._sent_targets[-1]):
+                self._target_echoed = True
+                return
+            if any(near(t) for t in self._sent_targets):
+                return  # one of ours, late or resent
+        if not self._target_echoed and self.now - self._target_sent_at <= (
+                2 * self.mission.planner.command_timeout_s):
+            return  # may be from before our latest target reached it
+        self.foreign_targets += 1
+        self.log(f"UAV {self.sysid}: flying to a position target this planner did not send: "
+                 f"{where} (another ground station?)")
+        self._take_over(f"flying to a position target this planner did not send ({where})",
+                        said=False)
 
 
 HANDLERS = {
@@ -160,6 +218,7 @@ HANDLERS = {
     "EXTENDED_SYS_STATE": MessageHandlers._on_ext_state,
     "STATUSTEXT": MessageHandlers._on_text,
     "POSITION_TARGET_LOCAL_NED": MessageHandlers._on_target,
+    "POSITION_TARGET_GLOBAL_INT": MessageHandlers._on_target_global,
     "PARAM_VALUE": MessageHandlers._on_param,
     # seen and deliberately not used by the sequence
     "HOME_POSITION": None,
