@@ -121,3 +121,65 @@ def test_own_targets_never_look_like_a_strangers(small_mission):
         assert all(v.foreign_targets == 0 and v.taken_over is None
                    for v in rt.vehicles.values()), drop
         assert rt.completed, (drop, rt.outcomes())
+
+
+def test_which_echoes_are_a_strangers(small_mission):
+    """VehicleLink alone: echoes of its own targets (float32, any of the last 8, late), an
+    echo of the take-off target just after the first target went out, and a stranger's
+    position, velocity and global targets."""
+    from gcs_planner.live.protocol.vehicle import VehicleLink
+    from swarm_common.geo import LatLon, ne_to_latlon
+
+    timeout = small_mission.planner.command_timeout_s
+
+    def searching():
+        lines: list[str] = []
+        v = VehicleLink(sysid=1, mission=small_mission, log=lines.append)
+        v.state, v.origin, v.now = State.SEARCHING, LatLon(-35.36, 149.17), 100.0
+        return v, lines
+
+    def local(v, n, e, d, mask=0x0DF8, t=None):
+        v.handle(ML.MAVLink_position_target_local_ned_message(
+            0, ML.MAV_FRAME_LOCAL_NED, mask, n, e, d, 0.5, 0, 0, 0, 0, 0, 0, 0), t or v.now)
+
+    def glob(v, n, e, t=None):
+        ll = ne_to_latlon(v.origin, n, e)
+        v.handle(ML.MAVLink_position_target_global_int_message(
+            0, ML.MAV_FRAME_GLOBAL, 0x0DF8, int(round(ll.lat * 1e7)),
+            int(round(ll.lon * 1e7)), 612.0, 0, 0, 0, 0, 0, 0, 0, 0), t or v.now)
+
+    v, lines = searching()
+    local(v, 0.0, 0.0, -30.0)                   # the take-off target, before any of ours
+    v.fly_to(123.456789, -654.321, -30.0)
+    local(v, 0.0, 0.0, -30.0, t=100.5)          # still the take-off's, in flight
+    for k in range(9):                          # ours, ours again (float32), a ninth
+        v.fly_to(100.0 + k, 0.0, -30.0)
+    local(v, 108.0, 0.0, -30.0)                 # the latest: the vehicle took it up
+    local(v, 101.0, 0.0, -30.0)                 # an earlier one of ours, late
+    assert v.state is State.SEARCHING and lines == []
+    local(v, 123.4568, -654.3210, -30.0)
+    assert v.state is State.TAKEN_OVER          # the first is no longer among the last 8
+
+    v, lines = searching()
+    v.fly_to(123.456789, -654.321, -30.0)
+    local(v, 0.0, 0.0, -30.0, t=100.0 + 2 * timeout - 0.1)   # within the grace: not yet
+    glob(v, 123.456789, -654.321)                            # ours, as lat/lon
+    local(v, 123.45679, -654.32098, -30.00001)               # ours in float32: seen
+    assert v.state is State.SEARCHING and v.foreign_targets == 0 and lines == []
+    local(v, 0.0, 0.0, -30.0)                                # now a stranger's
+    assert v.state is State.TAKEN_OVER and v.foreign_targets == 1
+    assert "flying to a position target this planner did not send (N 0.0 E 0.0 D -30.0)" \
+        in v.taken_over
+
+    v, _ = searching()
+    v.fly_to(10.0, 10.0, -30.0)
+    local(v, 10.0, 10.0, -30.0)
+    local(v, 0.0, 0.0, 0.0, mask=0x0DC7)        # a velocity target: no position
+    assert v.state is State.TAKEN_OVER and "velocity 0.5, 0.0, 0.0 m/s" in v.taken_over
+
+    v, _ = searching()
+    v.fly_to(10.0, 10.0, -30.0)
+    glob(v, 10.0, 10.0)
+    local(v, 10.0, 10.0, -30.0)
+    glob(v, 300.0, 10.0)                        # a stranger's, seen as lat/lon
+    assert v.state is State.TAKEN_OVER and "N 300.0 E 10.0" in v.taken_over
