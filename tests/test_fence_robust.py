@@ -142,8 +142,11 @@ def _ack(result: int):
 def test_refusals_are_named_and_only_real_ones_count():
     logs: list[str] = []
     up, items = _uploader(logs)
-    # a duplicate item's answer, then a stale ACCEPTED before the last item went out
+    # asked twice in one read (it asked again while we were late): answered once
     up.handle(_request(0), 1.0)
+    up.handle(_request(0), 1.0)
+    assert [m.seq for m in up.outbox] == [0]
+    # a duplicate item's answer, then a stale ACCEPTED before the last item went out
     up.handle(_ack(ML.MAV_MISSION_INVALID_SEQUENCE), 1.1)
     up.handle(_ack(ML.MAV_MISSION_ACCEPTED), 1.2)
     assert up.busy and up.stored is None and up.failed is None

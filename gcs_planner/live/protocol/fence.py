@@ -98,6 +98,7 @@ class FenceUpload:
     _asked: bool = False  # the vehicle asked for an item of the current attempt
     _sent_last: bool = False  # ... and the last item went out in it
     _cancelled: int = 0  # attempts the vehicle dropped (cancelled) in this upload
+    _answered: tuple[int, float] | None = None  # the last request answered, and when
 
     @property
     def busy(self) -> bool:
@@ -120,6 +121,7 @@ class FenceUpload:
     def _count(self, now: float) -> None:
         self._last = now
         self._asked = self._sent_last = False
+        self._answered = None
         self.outbox.append(ML.MAVLink_mission_count_message(self.sysid, self.compid,
                                                             len(self._sending), FENCE))
 
@@ -129,8 +131,10 @@ class FenceUpload:
         mtype = msg.get_type()
         if mtype in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
             seq = msg.seq
-            if not 0 <= seq < len(self._sending):
-                return
+            if not 0 <= seq < len(self._sending) or self._answered == (seq, now):
+                return  # (the same request read again in one batch: it asked again while
+                # we were late; one answer will do)
+            self._answered = (seq, now)
             self._last = now
             self._asked = True
             self._sent_last = self._sent_last or seq == len(self._sending) - 1
