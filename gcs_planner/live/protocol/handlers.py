@@ -19,7 +19,10 @@ twice `command_timeout_s` have passed since it went out (before that, an echo ma
 of what the vehicle flew before it: its take-off, or the target of a planner before a
 resume; a lost target is resent after `command_timeout_s`). Another station's
 SET_POSITION_TARGET_* to it, seen on a shared link (`seen_command`), takes it over at once,
-naming the sender. A lost packet never does: it makes no echo.
+naming the sender. A lost packet never does: it makes no echo. (ArduCopter sends
+POSITION_TARGET_GLOBAL_INT only when a station asks for it; for a position target, its Pos
+submode with GUID_OPTIONS bit 6 clear, it is that target, not an object-avoidance waypoint.
+ArduCopter echoes 0, 0, 0 while taking off, then each target exactly: tests/test_sitl.py.)
 """
 
 from __future__ import annotations
