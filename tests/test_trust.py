@@ -106,7 +106,7 @@ def test_another_ground_station_commanding_our_vehicle_is_reported(small_mission
     ack = vehicle.command_ack_encode(ML.MAV_CMD_NAV_LAND, 0, 0, 0, 250, 190)
     rt.receive(0, ack.pack(vehicle), 1.2)
     assert any("system 250 is commanding UAV 1 (COMMAND_LONG)" in line for line in lines)
-    assert any("UAV 1 acknowledged command 21 of system 250" in line for line in lines)
+    assert any("UAV 1 acknowledged MAV_CMD_NAV_LAND of system 250" in line for line in lines)
 
 
 def test_a_taken_port_is_refused_and_the_planner_exits_2(capsys, small_mission):

@@ -15,7 +15,7 @@ from gcs_planner.live.links import Links
 from gcs_planner.live.protocol.vehicle import State, VehicleLink
 from swarm_common import signing
 from swarm_common.ardupilot import GCS_SYSID
-from swarm_common.dialect import mavlink
+from swarm_common.dialect import enum_name, mavlink
 
 __all__ = ["Dispatch"]
 
@@ -87,8 +87,9 @@ class Dispatch:
                 return None
             if mtype == "COMMAND_ACK" and msg.target_system not in (0, GCS_SYSID):
                 self._tell_once(("acked", src, msg.target_system),
-                                f"UAV {src} acknowledged command {msg.command} of system "
-                                f"{msg.target_system}: another ground station commands it")
+                                f"UAV {src} acknowledged {enum_name('MAV_CMD', msg.command)} "
+                                f"of system {msg.target_system}: another ground station "
+                                "commands it")
         if mtype == "HEARTBEAT" and msg.type == ML.MAV_TYPE_GCS and src not in self.other_gcs:
             # our own heartbeats never come back to us: any GCS heard is another station
             self.other_gcs[src] = self.net.links[link_id].name

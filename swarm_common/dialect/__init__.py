@@ -23,7 +23,7 @@ import tempfile
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["DIALECT", "XML_PATH", "install", "mavlink", "new_codec", "reset_parser",
+__all__ = ["DIALECT", "XML_PATH", "enum_name", "install", "mavlink", "new_codec", "reset_parser",
            "write_mdef"]
 
 DIALECT = "acoapf"
@@ -150,6 +150,13 @@ def mavlink() -> ModuleType:
     else:
         _module = _load_from(path, "acoapf_dialect")
     return _module
+
+
+def enum_name(enum: str, value: int) -> str:
+    """A MAVLink enum value as its name, for messages (`enum_name("MAV_MISSION_RESULT", 13)`
+    is `MAV_MISSION_INVALID_SEQUENCE`); one the dialect does not know as `MAV_CMD 9999`."""
+    entry = mavlink().enums.get(enum, {}).get(value)
+    return entry.name if entry is not None else f"{enum} {value}"
 
 
 def new_codec(src_system: int, src_component: int):

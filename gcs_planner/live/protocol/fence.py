@@ -35,7 +35,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from swarm_common.dialect import mavlink
+from swarm_common.dialect import enum_name, mavlink
 from swarm_common.grid import GridFrame
 
 __all__ = ["FenceItem", "FenceUpload", "mission_result_name", "plan_fence"]
@@ -49,8 +49,7 @@ _DROPPED = {ML.MAV_MISSION_OPERATION_CANCELLED, ML.MAV_MISSION_ERROR}
 def mission_result_name(result: int) -> str:
     """`MAV_MISSION_INVALID_SEQUENCE` for 13; a number outside the enum as `MAV_MISSION_RESULT
     99`."""
-    entry = ML.enums["MAV_MISSION_RESULT"].get(result)
-    return entry.name if entry is not None else f"MAV_MISSION_RESULT {result}"
+    return enum_name("MAV_MISSION_RESULT", result)
 
 
 @dataclass(frozen=True)

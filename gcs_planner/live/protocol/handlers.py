@@ -31,7 +31,7 @@ import math
 
 from gcs_planner.live.protocol.sequence import GUIDED, LAND, LOITER, RTL, SEQUENCE, State
 from swarm_common.ardupilot import COPTER_MODES
-from swarm_common.dialect import mavlink
+from swarm_common.dialect import enum_name, mavlink
 from swarm_common.geo import LatLon, latlon_to_ne
 
 __all__ = ["HANDLERS", "TARGETS_KEPT", "TARGET_MATCH_M", "MessageHandlers"]
@@ -107,7 +107,7 @@ class MessageHandlers:
         if p is None or msg.command != p.command:
             if msg.result != ML.MAV_RESULT_ACCEPTED and msg.command not in (
                     ML.MAV_CMD_SET_MESSAGE_INTERVAL, ML.MAV_CMD_REQUEST_MESSAGE):
-                self.log(f"UAV {self.sysid}: command {msg.command} {result}")
+                self.log(f"UAV {self.sysid}: {enum_name('MAV_CMD', msg.command)} {result}")
             return
         if msg.result == ML.MAV_RESULT_ACCEPTED:
             if p.accepted_at is None:
