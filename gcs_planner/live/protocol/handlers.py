@@ -162,6 +162,12 @@ class MessageHandlers:
         if name.startswith("FS_GCS_"):
             self._param_asked_at = None  # answered: the next step goes out at once
 
+    def _note_target(self, target: tuple[float, float, float]) -> None:
+        """A target sent (`VehicleLink.fly_to`): the latest of the last `TARGETS_KEPT`."""
+        kept = [t for t in self._sent_targets if t != target]
+        self._sent_targets = kept[-(TARGETS_KEPT - 1):] + [target]
+        self._target_sent_at, self._target_echoed = self.now, False
+
     def _on_target(self, msg) -> None:
         self.target_echo = echo = (msg.x, msg.y, msg.z)
         if msg.type_mask & _POSITION_IGNORED:
@@ -204,6 +210,7 @@ class MessageHandlers:
                 2 * self.mission.planner.command_timeout_s):
             return  # may be from before our latest target reached it
         self.foreign_targets += 1
+        self._last_foreign = point
         self.log(f"UAV {self.sysid}: flying to a position target this planner did not send: "
                  f"{where} (another ground station?)")
         self._take_over(f"flying to a position target this planner did not send ({where})",

@@ -20,7 +20,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from gcs_planner.live.protocol.handlers import HANDLERS, TARGETS_KEPT, MessageHandlers
+from gcs_planner.live.protocol.handlers import HANDLERS, MessageHandlers
 from gcs_planner.live.protocol.sequence import (
     FAILSAFE_MODES,
     FINAL,
@@ -90,9 +90,10 @@ class VehicleLink(MessageHandlers):
     taken_over: str | None = None  # what showed another hand on the vehicle
     foreign_targets: int = 0  # position targets echoed that this planner did not send
     commanded_by: str | None = None  # another station seen commanding it (a shared link)
-    _sent_targets: list[tuple[float, float, float]] = field(default_factory=list)
     _target_sent_at: float = 0.0  # when the latest target last went out
     _target_echoed: bool = False  # ... and the vehicle has echoed it since
+    _sent_targets: list[tuple[float, float, float]] = field(default_factory=list)
+    _last_foreign: tuple[float, ...] | None = None
     _origin_asked_at: float | None = None
     _streams_asked: bool = False
     _end_taken: bool = False  # the end action's mode was shown once
@@ -198,10 +199,7 @@ class VehicleLink(MessageHandlers):
 
     def fly_to(self, north: float, east: float, down: float) -> None:
         """SET_POSITION_TARGET_LOCAL_NED, position only, in this vehicle's own frame."""
-        target = (north, east, down)
-        kept = [t for t in self._sent_targets if t != target]
-        self._sent_targets = kept[-(TARGETS_KEPT - 1):] + [target]
-        self._target_sent_at, self._target_echoed = self.now, False
+        self._note_target((north, east, down))
         self.send(ML.MAVLink_set_position_target_local_ned_message(
             0, self.sysid, self.compid, ML.MAV_FRAME_LOCAL_NED, POSITION_ONLY,
             north, east, down, 0, 0, 0, 0, 0, 0, 0, 0))
