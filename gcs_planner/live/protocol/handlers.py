@@ -210,7 +210,8 @@ class MessageHandlers:
                 2 * self.mission.planner.command_timeout_s):
             return  # may be from before our latest target reached it
         self.foreign_targets += 1
-        self._last_foreign = point
+        if point is not None and len(point) == 3:
+            self._last_foreign = point
         self.log(f"UAV {self.sysid}: flying to a position target this planner did not send: "
                  f"{where} (another ground station?)")
         self._take_over(f"flying to a position target this planner did not send ({where})",

@@ -93,7 +93,7 @@ class VehicleLink(MessageHandlers):
     _target_sent_at: float = 0.0  # when the latest target last went out
     _target_echoed: bool = False  # ... and the vehicle has echoed it since
     _sent_targets: list[tuple[float, float, float]] = field(default_factory=list)
-    _last_foreign: tuple[float, ...] | None = None
+    _last_foreign: tuple[float, float, float] | None = None
     _origin_asked_at: float | None = None
     _streams_asked: bool = False
     _end_taken: bool = False  # the end action's mode was shown once
