@@ -89,6 +89,9 @@ class VehicleLink(MessageHandlers):
     search_over: bool = False
     taken_over: str | None = None  # what showed another hand on the vehicle
     foreign_targets: int = 0  # position targets echoed that this planner did not send
+    commanded_by: str | None = None  # another station seen commanding it (a shared link)
+    _target_sent_at: float = 0.0  # when the latest target last went out
+    _target_echoed: bool = False  # ... and the vehicle has echoed it since
     _sent_targets: list[tuple[float, float, float]] = field(default_factory=list)
     _last_foreign: tuple[float, float, float] | None = None
     _origin_asked_at: float | None = None
@@ -196,7 +199,7 @@ class VehicleLink(MessageHandlers):
 
     def fly_to(self, north: float, east: float, down: float) -> None:
         """SET_POSITION_TARGET_LOCAL_NED, position only, in this vehicle's own frame."""
-        self._sent_targets = (self._sent_targets + [(north, east, down)])[-4:]
+        self._note_target((north, east, down))
         self.send(ML.MAVLink_set_position_target_local_ned_message(
             0, self.sysid, self.compid, ML.MAV_FRAME_LOCAL_NED, POSITION_ONLY,
             north, east, down, 0, 0, 0, 0, 0, 0, 0, 0))
