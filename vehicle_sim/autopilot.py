@@ -177,6 +177,15 @@ class SimVehicle(MissionHandlers, MavlinkHandlers):
         """Sim time of the last internal tick."""
         return self.boot_time + self._t
 
+    @property
+    def gcs_watched(self) -> tuple[float, float] | None:
+        """(sim time its ground station's heartbeat was last heard, FS_GCS_TIMEOUT) while its
+        GCS failsafe watches one (FS_GCS_ENABLE on, a GCS heard); else None. The runner
+        keeps the clock from running far past a silent GCS with it (`server.Runner`)."""
+        if not self._alive or self._gcs_seen is None or not int(self.params["FS_GCS_ENABLE"]):
+            return None
+        return self.boot_time + self._gcs_seen, float(self.params["FS_GCS_TIMEOUT"])
+
     def kill(self) -> None:
         """Fall silent for good (a lost vehicle); anything not yet drained is dropped."""
         self._alive = False

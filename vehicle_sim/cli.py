@@ -131,13 +131,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                           f"(local {host}:{port}{shared})", flush=True)
             print(f"vehicle-sim: mission {mission.name!r}, seed {args.seed}, "
                   f"{args.speedup:g}x real time; Ctrl-C to stop", flush=True)
-            runner.run(stopped)
+            runner.run(stopped, report=lambda line: print(f"vehicle-sim: {line}", flush=True))
         finally:
             runner.close()
     wall_s = time.monotonic() - wall0
     sim_s = runner.sim_done() - runner.start_sim
+    pace = runner.pace_line(wall_s, sim_s, runner.held_s, runner.slow_s)
     print(f"vehicle-sim: stopped after {sim_s:.1f} s of simulated time in {wall_s:.1f} s "
-          f"({runner.datagrams_in} datagrams in, {runner.packets_out} packets out)", flush=True)
+          f"({pace}; {runner.datagrams_in} datagrams in, {runner.packets_out} packets out)",
+          flush=True)
     return 0
 
 

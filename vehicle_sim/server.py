@@ -16,8 +16,9 @@ Link URLs are pymavlink's connection strings for UDP:
 vehicle shares that link (a mesh radio: each vehicle hears every packet and answers only
 what is addressed to it); with one URL per vehicle, vehicle k uses the k-th.
 
-The runner keeps simulated time at `speedup` x wall time since start, steps the fleet at a
-fixed simulated rate, and reads every socket without blocking through one selector. Bad
+The runner steps the fleet at a fixed simulated rate at up to `speedup` x the wall clock:
+slower when this process cannot keep up or its ground station falls silent, never in a
+jump (`Runner`). It reads every socket without blocking through one selector. Bad
 datagrams never raise: the core counts and drops what does not parse, and a bug in the
 handling of one packet is reported on stderr instead of stopping the fleet.
 """
@@ -42,6 +43,10 @@ __all__ = ["Endpoint", "Link", "Runner", "TcpLink", "links_for", "parse_url", "s
 MAX_DATAGRAM = 65535
 MAX_READS_PER_SOCKET = 64
 PEER_SILENCE_S = 5.0  # a udpin link moves to another address only after this much silence
+MAX_CATCH_UP_S = 0.5  # sim seconds the clock may move on in one turn of the loop (10 ticks)
+GCS_LEAD_S = 4.0  # sim seconds the clock may run past a silent GCS's last heartbeat (Runner)
+HELD_POLL_S = 0.01  # wall seconds between polls while the clock waits for the GCS
+REPORT_WALL_S = 10.0  # wall seconds between reports of a clock running slow
 
 
 @dataclass(frozen=True)
@@ -282,7 +287,26 @@ def links_for(fleet: Fleet, outs: list[str] | None, port_base: int) -> list[Link
 
 
 class Runner:
-    """Runs a fleet on its links: sim time = start_time + speedup x wall time since start."""
+    """Runs a fleet on its links at up to `speedup` x the wall clock, never faster.
+
+    How it works. The fleet has one clock, `sim`: each turn of the loop moves it on by the
+    wall time passed since the last turn times `speedup`, but
+
+    - by at most `MAX_CATCH_UP_S` of sim time per turn: after a stall (this process not
+      scheduled, or stepping ten vehicles taking longer than the wall time they cover) the
+      lost time stays lost and the clock runs slower (a real-time factor below `speedup`,
+      as Gazebo reports it), instead of jumping ahead in a burst of ticks with no packet
+      read in between, the burst making the next one longer;
+    - and at most `GCS_LEAD_S` past the last heartbeat of a ground station that a vehicle's
+      GCS failsafe watches, while that ground station has been silent for less than a
+      failsafe's worth of wall time (FS_GCS_TIMEOUT / speedup): a starved planner slows the
+      vehicles instead of looking dead to them (their GCS failsafe, DISARM_DELAY and the
+      mission protocol's time-outs all count sim time). A ground station silent longer than
+      that is gone: the clock runs on and the failsafe fires, in sim time, as it would.
+
+    So sim time is always what the vehicles were stepped through, tick by tick, with packets
+    read between; `sim_done() - start_sim` against the wall time is the achieved factor.
+    """
 
     def __init__(self, fleet: Fleet, links: list[Link], *, speedup: float = 1.0,
                  step: float = TICK, clock: Callable[[], float] = time.monotonic):
@@ -297,23 +321,65 @@ class Runner:
         for link in links:
             self.selector.register(link.sock, selectors.EVENT_READ, link)
         self.start_sim = min((v.boot_time for v in fleet.vehicles.values()), default=0.0)
-        self._wall0: float | None = None
+        self.sim = self.start_sim  # the fleet's clock
+        self._wall_last: float | None = None
         self._next_step = self.start_sim
+        self._gcs_heard: dict[int, tuple[float, float]] = {}  # sysid -> (sim, wall) heard
+        self._held = False
         self.datagrams_in = 0
         self.packets_out = 0
+        # sim seconds the clock did not run: the machine too slow, or waiting for the GCS
+        self.slow_s = 0.0
+        self.held_s = 0.0
 
     def sim_now(self) -> float:
-        if self._wall0 is None:
-            self._wall0 = self.clock()
-        return self.start_sim + self.speedup * (self.clock() - self._wall0)
+        """The fleet's clock (sim seconds)."""
+        return self.sim
+
+    def _gcs_hold(self, wall: float) -> float | None:
+        """The sim time the clock may not pass yet for a silent ground station, if any."""
+        hold = None
+        for sysid, v in self.fleet.vehicles.items():
+            watched = v.gcs_watched
+            if watched is None:
+                continue
+            seen, timeout = watched
+            heard = self._gcs_heard.get(sysid)
+            if heard is None or heard[0] != seen:
+                heard = self._gcs_heard[sysid] = (seen, wall)
+            if wall - heard[1] >= timeout / self.speedup:
+                continue  # silent for a failsafe's worth of wall time: gone, not busy
+            limit = seen + min(GCS_LEAD_S, timeout / 2)
+            hold = limit if hold is None else min(hold, limit)
+        return hold
+
+    def _advance(self) -> None:
+        """Move the clock on by the wall time since the last turn (see the class)."""
+        wall = self.clock()
+        if self._wall_last is None:
+            self._wall_last = wall
+        due = (wall - self._wall_last) * self.speedup
+        self._wall_last = wall
+        step = min(due, MAX_CATCH_UP_S)
+        self.slow_s += due - step
+        target = self.sim + step
+        hold = self._gcs_hold(wall)
+        self._held = hold is not None and target >= hold
+        if self._held:
+            held = target - max(self.sim, hold)
+            self.held_s += held
+            target -= held
+        self.sim = target
 
     def run_once(self, max_wait: float = 0.05) -> None:
         """Wait for datagrams until the next step is due (at most `max_wait` wall seconds),
-        deliver them, step the fleet if due, send what it produced."""
-        now = self.sim_now()
-        wait = min(max_wait, max(0.0, (self._next_step - now) / self.speedup))
+        move the clock on, deliver them, step the fleet if due, send what it produced."""
+        wait = min(max_wait, max(0.0, (self._next_step - self.sim) / self.speedup))
+        if self._held:  # nothing to step until the ground station speaks: do not spin
+            wait = min(max_wait, HELD_POLL_S)
         events = self.selector.select(wait)
-        now = self.sim_now()
+        self._advance()
+        now = self.sim
         for key, _ in events:
             if not isinstance(key.data, TcpLink):
                 self.datagrams_in += key.data.read(now)
@@ -333,9 +399,37 @@ class Runner:
         times = [v.time for v in self.fleet.vehicles.values() if v.alive]
         return min(times) if times else self.start_sim
 
-    def run(self, should_stop: Callable[[], bool]) -> None:
+    def run(self, should_stop: Callable[[], bool],
+            report: Callable[[str], None] | None = None) -> None:
+        """Run until `should_stop()`; every `REPORT_WALL_S` in which the clock ran below
+        nine tenths of `speedup`, `report` gets a line saying how fast and why."""
+        last = None
         while not should_stop():
             self.run_once()
+            if report is None:
+                continue
+            wall = self.clock()
+            if last is None:
+                last = (wall, self.sim, self.held_s, self.slow_s)
+            elif wall - last[0] >= REPORT_WALL_S:
+                line = self.pace_line(wall - last[0], self.sim - last[1], self.held_s - last[2],
+                                      self.slow_s - last[3])
+                if (self.sim - last[1]) < 0.9 * self.speedup * (wall - last[0]):
+                    report(line + f" over the last {wall - last[0]:.0f} s")
+                last = (wall, self.sim, self.held_s, self.slow_s)
+
+    def pace_line(self, wall_s: float, sim_s: float, held_s: float, slow_s: float) -> str:
+        """`sim_s` of sim time in `wall_s` of wall time, as the real-time factor against the
+        one asked and why the rest was not run."""
+        factor = sim_s / wall_s if wall_s > 0 else 0.0
+        asked = self.speedup * wall_s
+        why = []
+        if held_s > 0.01 * asked:
+            why.append(f"{100 * held_s / asked:.0f} % waiting for a silent ground station")
+        if slow_s > 0.01 * asked:
+            why.append(f"{100 * slow_s / asked:.0f} % lost to a busy machine")
+        return (f"{factor:.1f}x of the {self.speedup:g}x asked"
+                + (f" ({', '.join(why)})" if why else ""))
 
     def close(self) -> None:
         self.selector.close()
