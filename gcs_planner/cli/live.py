@@ -185,8 +185,12 @@ def finish_live(args, mission, result, extra_files=None) -> int:
     if sys.stderr.isatty():
         sys.stderr.write("\n")
     print(format_summary(result.summary))
+    pace = getattr(result, "achieved_speedup", None)
+    asked = getattr(args, "speedup", None)
+    pace = "" if pace is None else f", {pace:.1f}x real time" + (
+        f" of the {asked:g}x asked" if asked else "")
     print(f"flown in {result.wall_seconds:.1f} s of wall time "
-          f"({result.sim_seconds:.0f} s of vehicle time)")
+          f"({result.sim_seconds:.0f} s of vehicle time{pace})")
     rt = result.runtime
     if getattr(rt, "refused_packets", 0) or getattr(rt, "second_sources", None):
         print(f"trust: {rt.refused_packets} packets dropped for signing, "

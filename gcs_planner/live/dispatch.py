@@ -72,8 +72,7 @@ class Dispatch:
             if bound is not None and bound != where and msg.get_srcComponent() == v.compid \
                     and not (
                     mtype == "HEARTBEAT" and msg.type != ML.MAV_TYPE_GCS
-                    and v.state is not State.CONNECTING and v.last_heartbeat is not None
-                    and self._clock() - v.last_heartbeat > self.heartbeat_timeout):
+                    and v.state is not State.CONNECTING and v.silent()):
                 self.second_sources[src] = self.second_sources.get(src, 0) + 1
                 self._tell_once(("second", src, where),
                                 f"UAV {src}: a second source for system id {src} on link "

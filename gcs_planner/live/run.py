@@ -1,10 +1,14 @@
 """The live run: the runtime on real links and the wall clock, with a status line and signals.
 
-`speedup` > 1 is for sped-up simulators: the planner's clock (every timeout, the 1 Hz
-heartbeat, the log's timestamps) then runs that many times faster than the wall, in step
-with the simulated vehicles. On a real vehicle it is 1. The heartbeat and command
-timeouts are then kept to at least 1 s and 0.5 s of wall time, so that a busy machine's
-scheduling hiccup (two processes on two cores) is not taken for a lost vehicle.
+`speedup` > 1 is for sped-up simulators: the planner's clock (the 1 Hz heartbeat, the
+log's timestamps) then runs that many times faster than the wall, the pace the vehicles
+were asked for. On a real vehicle it is 1. The runtime also gets the wall clock, and reads
+each vehicle's own time from its messages: flight progress and start-up waits count the
+vehicle's time, with floors of wall time, and a vehicle is lost only after seconds of
+wall-clock silence (`protocol/clocks.py`), so a simulator that runs slower than asked (a
+busy machine) makes the run slower, never lost or failed. The status line says so when
+the vehicles fall behind (`vehicles at 14x of the 40x asked`), and the result gives their
+achieved factor.
 
 `view` (the browser view's feed, `gcs_planner.view`) is called with the runtime once per
 loop turn and once more at the end with the summary; it must return at once (it copies what
@@ -44,7 +48,8 @@ class LiveResult:
     summary: dict
     interrupted: bool
     wall_seconds: float
-    sim_seconds: float
+    sim_seconds: float  # the vehicles' own time flown (the planner's clock if none showed it)
+    achieved_speedup: float | None = None  # their time against the wall clock, the slowest's
 
 
 def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
@@ -59,8 +64,9 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
     """Fly the mission on `links` until every vehicle is done (or interrupted); with a
     `signing_key`, MAVLink 2 signing (see `Runtime`)."""
     wall0 = time.time()
+    mono0 = time.monotonic()
 
-    def now() -> float:
+    def now() -> float:  # the planner's clock: the wall clock at the asked speed-up
         return wall0 + (time.time() - wall0) * speedup
 
     def default_log(line: str) -> None:
@@ -68,10 +74,12 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
 
     log = log or default_log
     if speedup > 1:
+        # the fence upload (protocol/fence.py) waits `command_timeout_s` of the planner's
+        # clock: keep that to half a wall second at the asked pace. (The vehicle's own
+        # time-outs count it in the vehicle's time, with their own wall floor.)
         p = mission.planner
         mission = dataclasses.replace(mission, planner=dataclasses.replace(
-            p, heartbeat_timeout_s=max(p.heartbeat_timeout_s, 1.0 * speedup),
-            command_timeout_s=max(p.command_timeout_s, 0.5 * speedup)))
+            p, command_timeout_s=max(p.command_timeout_s, 0.5 * speedup)))
     writer = TlogWriter(tlog, append=append) if tlog else None
     runtime = Runtime(mission.without_truth(), seed, log=log,
                       on_traffic=writer.write if writer else None,
@@ -83,10 +91,11 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
         runtime.add_link(k, link.name, datagram=link.datagram)
     fs_timeout = mission.planner.gcs_timeout_s
     if speedup > 1:
-        # the vehicles' GCS failsafe counts in their time: keep a scheduling hiccup of the
-        # planner from tripping it. One wall second was seen to trip at 40x on a machine
-        # loaded to load average 6 (the demo went home), so three, up to ArduCopter's
-        # largest FS_GCS_TIMEOUT (120 s)
+        # FS_GCS_TIMEOUT is in the vehicles' time; asked to run `speedup` times the wall,
+        # three wall seconds of it (up to ArduCopter's largest, 120 s): a planner silent
+        # that long is dead, not busy. vehicle-sim holds its clock for a GCS silent less
+        # than that (FS_GCS_TIMEOUT / speedup of wall time), so a starved planner never
+        # trips it there; ArduCopter SITL does not, and this margin is what it gets
         fs_timeout = max(fs_timeout or 5.0, min(FS_GCS_WALL_S * speedup, FS_GCS_MAX_S))
     if fs_timeout is not None:
         for v in runtime.vehicles.values():
@@ -103,18 +112,19 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
     fds = [fd for fd in (link.fileno() for link in links) if fd is not None]
     try:
         while True:
-            t = now()
+            t, wall = now(), time.monotonic() - mono0
             if stop["signal"] is not None and interrupted_at is None:
                 interrupted_at = time.time()
                 runtime.interrupt(action)
             for k, link in enumerate(links):
                 for data, source in link.recv_from():
-                    runtime.receive(k, data, t, source)
-            runtime.tick(t)
+                    runtime.receive(k, data, t, source, wall)
+            runtime.tick(t, wall)
             for k, data, dest in runtime.outgoing_addressed():
                 links[k].send(data, dest)
             if runtime.finished or (interrupted_at is not None and runtime.all_safe()):
                 break
+            # wall clock: how long the operator waits for the vehicles to confirm
             if interrupted_at is not None and time.time() - interrupted_at > 5.0:
                 log("interrupted: not every vehicle confirmed; exiting anyway")
                 break
@@ -124,7 +134,7 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
                 interrupted_at = interrupted_at or time.time()
             if status is not None and time.time() - last_status >= 1.0:
                 last_status = time.time()
-                status(runtime.status())
+                status(runtime.status(speedup))
             if view is not None:
                 view(runtime, None)
             if fds:
@@ -140,5 +150,7 @@ def run_live(mission: Mission, links: Sequence[MavutilLink], *, seed: int,
                         events=mission.events)
     if view is not None:
         view(runtime, summary)
+    vehicle_s = max((v.pace.vehicle_seconds for v in runtime.vehicles.values()), default=0.0)
     return LiveResult(runtime=runtime, summary=summary, interrupted=interrupted_at is not None,
-                      wall_seconds=time.time() - wall0, sim_seconds=now() - wall0)
+                      wall_seconds=time.time() - wall0, sim_seconds=vehicle_s or now() - wall0,
+                      achieved_speedup=runtime.achieved_speedup())

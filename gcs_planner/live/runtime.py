@@ -2,7 +2,9 @@
 
 Sans-IO and clock-free: `receive(link_id, data, now)` takes bytes that arrived on a link,
 `tick(now)` runs everything time-driven, `outgoing()` drains the bytes to send, each tagged
-with its link. `gcs_planner.live.run` wires it to sockets and the wall clock,
+with its link. `now` is the planner's clock; both also take `wall`, the wall clock (default
+`now`), and the vehicles' own time comes with their messages: every time-out counts in the
+one it means (`protocol/clocks.py`). `gcs_planner.live.run` wires it to sockets and the wall clock,
 `swarm_loopback.lockstep` to in-memory links and a fake clock. It works on a mission without
 ground truth; it knows the world only through what arrives over MAVLink.
 
@@ -37,7 +39,7 @@ from gcs_planner.live.fencing import FENCE_REPLIES, Fencing
 from gcs_planner.live.links import Links
 from gcs_planner.live.protocol.vehicle import FINAL
 from gcs_planner.live.search import Outputs, Search, Slot
-from gcs_planner.live.status import Reporting, outcomes, status_line
+from gcs_planner.live.status import Reporting, achieved, outcomes, pace_note, status_line
 from gcs_planner.live.vehicles import Vehicles
 from gcs_planner.methods.registry import make_agents
 from gcs_planner.report.record import MissionRecord
@@ -76,6 +78,7 @@ class Runtime:
         self.grid = GridFrame(mission.grid, mission.origin)
         self.record = MissionRecord.for_mission(mission, seed)
         self.now = 0.0
+        self.wall = 0.0
         self.interrupted: str | None = None
         self.net = Links(clock=self._clock, log=log, on_traffic=on_traffic,
                          signing_key=signing_key, setup_signing=self.setup_signing)
@@ -133,10 +136,13 @@ class Runtime:
         return self.net.outgoing_addressed()
 
     # ------------------------------------------------------------------ receiving
-    def receive(self, link_id: int, data: bytes, now: float, source: object = None) -> None:
+    def receive(self, link_id: int, data: bytes, now: float, source: object = None,
+                wall: float | None = None) -> None:
         """Bytes that arrived on a link (from `source`, the sender's address on a listening
-        UDP link). Never raises on what the network sends."""
+        UDP link) at `now` and `wall` (default `now`). Never raises on what the network
+        sends."""
         self.now = now
+        self.wall = now if wall is None else wall
         self.net.receive(link_id, data, now, source, self._dispatch)
 
     def _dispatch(self, link_id: int, msg, source: object = None) -> None:
@@ -168,7 +174,7 @@ class Runtime:
         elif mtype in FENCE_REPLIES:
             self.fencing.reply(src, msg, self.now)
             return
-        v.handle(msg, self.now)
+        v.handle(msg, self.now, self.wall)
 
     # ------------------------------------------------------------------ search outputs
     def _fly_to(self, sysid: int, cell: Cell, altitude: float) -> None:
@@ -185,15 +191,17 @@ class Runtime:
         return self.per_vehicle.request_scan(sysid)
 
     # ------------------------------------------------------------------ time
-    def tick(self, now: float) -> None:
+    def tick(self, now: float, wall: float | None = None) -> None:
+        """Everything time-driven, at `now` (the planner's clock) and `wall` (default `now`)."""
         self.now = now
-        self.net.heartbeats(now)
+        self.wall = now if wall is None else wall
+        self.net.heartbeats(now)  # a cadence in the planner's clock: 1 Hz at the asked pace
         for v in self.vehicles.values():
-            v.tick(now)
+            v.tick(now, self.wall)
             self.reporting.takeover(v, self.dispatch.other_gcs)
         self.fencing.tick(now)
         if self.interrupted is None:
-            self.search.tick(now)
+            self.search.tick(now, self.wall)
         self.per_vehicle.send_outboxes()
 
     def interrupt(self, action: str) -> None:
@@ -221,9 +229,17 @@ class Runtime:
         return all(o == "completed" for o in self.outcomes().values())
 
     # ------------------------------------------------------------------ status
-    def status(self) -> str:
-        """The round, coverage, targets confirmed and each vehicle's state (and step)."""
-        return status_line(self.mission, self.vehicles, self.search, self.record)
+    def status(self, asked: float | None = None) -> str:
+        """The round, coverage, targets confirmed and each vehicle's state (and step); with
+        `asked` (the speed-up asked for), the vehicles' own pace when they fall behind it."""
+        line = status_line(self.mission, self.vehicles, self.search, self.record)
+        behind = pace_note(self.vehicles, self.wall, asked)
+        return f"{line}  |  {behind}" if behind else line
+
+    def achieved_speedup(self) -> float | None:
+        """The vehicles' real-time factor over the run: their own time (`time_boot_ms`)
+        against the wall clock, the slowest vehicle's; None before any has shown its time."""
+        return achieved(self.vehicles)
 
     def tracks_xy(self) -> dict[int, list[tuple[float, float, float, float]]]:
         """Reported positions in mission-frame metres: (t, x, y, height)."""

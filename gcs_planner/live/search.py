@@ -15,9 +15,12 @@ entry. So with no vehicle late, the live run makes the headless run's decisions.
 
 A round waits at most `round_timeout_s` for its slowest UAV (lost vehicles are dropped at
 once): then the others go on, and the late UAV decides on its own, in a batch of one, as
-soon as it is ready. A UAV at a cell with no scan in after a while, or told to hold its
-cell, is asked for one (MAV_CMD_DO_DIGICAM_CONTROL). A target not taken up (no echo within a
-metre, no motion towards it) is sent again.
+soon as it is ready. That wait is in the late UAV's own time (`time_boot_ms`, see
+`protocol.clocks`): a vehicle whose simulator runs slower than asked has not had its time
+yet; one that is dead is lost by its silence (the wall clock) and dropped. A UAV at a cell
+with no scan in after a while, or told to hold its cell, is asked for one
+(MAV_CMD_DO_DIGICAM_CONTROL). A target not taken up (no echo within a metre, no motion
+towards it) is sent again.
 
 A lost datagram changes nothing: a scan asked for again is the same scan, resent, never a
 new sensor draw. A scan taken on passing the cell centre that did not arrive is asked for
@@ -27,6 +30,12 @@ triggered (a UAV holding its cell) carries a command identity (DIGICAM_CONTROL p
 1..255), and asking again with the same identity gets that shot's scan again (MAVLink: a
 command sent several times with one identity is carried out once). Only if the latest scan
 is not of this cell is a new shot triggered.
+
+Which clock. Every wait here is flight progress, counted in that vehicle's own time with a
+floor of wall time (`VehicleLink.waited`): a target not taken up (`command_timeout_s`), a
+scan that does not come (twice that), the round (`round_timeout_s`, and
+`startup_timeout_s` more for the first, with the start-up floor). The planner's clock only
+stamps what is recorded (`round_times`).
 """
 
 from __future__ import annotations
@@ -37,6 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gcs_planner.live.protocol.clocks import REPLY_WALL_S, STARTUP_WALL_S, Mark, waited
 from gcs_planner.live.protocol.vehicle import State, VehicleLink
 from gcs_planner.methods.acoapf.agent import Agent, KnownThreat, Observation, Rule
 from gcs_planner.methods.batch import share_and_decide
@@ -90,12 +100,12 @@ class Slot:
     claim: Cell | None = None  # set while flying to a decided cell
     last_seq: int = -1
     scan: CompletedScan | None = None
-    sent_at: float | None = None
+    sent_at: Mark | None = None
     sent_distance: float = math.inf
     target_ok: bool = False
     resends: int = 0
-    arrived_at: float | None = None
-    scan_asked_at: float | None = None
+    arrived_at: Mark | None = None
+    scan_asked_at: Mark | None = None
     scan_asks: int = 0  # triggers sent for the scan awaited at this cell
     blind: bool = False  # the scan never came: decide without it
     done: bool = False
@@ -120,11 +130,15 @@ class Search:
     out: Outputs
     slots: dict[int, Slot] = field(default_factory=dict)
     round_step: int = 0
-    round_started: float | None = None
+    round_started: float | None = None  # the planner's clock (as recorded)
+    # the round's start on each member's clocks: its wait for a late UAV is in that UAV's time
+    round_marks: dict[int, Mark] = field(default_factory=dict)
     batch: int = 0
     _seen: np.ndarray | None = None
     _seen_count: int = 0
     round_times: list[float] = field(default_factory=list)  # when each round was decided
+    _now: float = 0.0  # the planner's clock and the wall clock at the last tick
+    _wall: float = 0.0
 
     # ------------------------------------------------------------------ inputs
     def add(self, slot: Slot) -> None:
@@ -181,12 +195,25 @@ class Search:
         else:
             s.target_local = s.frame.local_of_cell(s.target)
         self.out.fly_to(s.sysid, s.target, s.altitude)
-        s.sent_at = now
+        s.sent_at = self._mark(s)
         s.target_ok = False
         s.sent_distance = s.link.distance_to_local(*s.target_local)
 
     # ------------------------------------------------------------------ the loop
-    def tick(self, now: float) -> None:
+    def _mark(self, s: Slot) -> Mark:
+        """Now on the three clocks, for a time-out of UAV `s` (`protocol.clocks`)."""
+        return Mark(self._now, self._wall, s.link.vtime)
+
+    def _waited(self, s: Slot, mark: Mark, limit: float, floor: float = REPLY_WALL_S) -> bool:
+        """`limit` seconds of UAV `s`'s own time since `mark`, at least min(limit, floor) of
+        wall time."""
+        return waited(mark, limit, planner=self._now, wall=self._wall, vehicle=s.link.vtime,
+                      floor=floor)
+
+    def tick(self, now: float, wall: float | None = None) -> None:
+        """The rounds at `now` (the planner's clock) and `wall` (default `now`)."""
+        self._now = now
+        self._wall = now if wall is None else wall
         for s in self.slots.values():
             if s.frame is None and s.route and s.link.state is State.SEARCHING:
                 s.frame = VehicleFrame(self.grid, s.link.origin)  # resumed on its way home
@@ -248,7 +275,7 @@ class Search:
             if (echo is not None and math.hypot(echo[0] - n, echo[1] - e) < 1.0) or moved \
                     or self._position_ok(s):
                 s.target_ok = True
-            elif s.sent_at is not None and now - s.sent_at > timeout:
+            elif s.sent_at is not None and self._waited(s, s.sent_at, timeout):
                 s.resends += 1
                 if s.resends % 5 == 1:
                     self.out.log(f"UAV {s.sysid}: target {s.target} not taken up, sending again")
@@ -260,9 +287,9 @@ class Search:
         self._keep_target(s, now)
         if self._position_ok(s) and s.scan is None:
             if s.arrived_at is None:
-                s.arrived_at = now
+                s.arrived_at = self._mark(s)
             asked = s.scan_asked_at if s.scan_asked_at is not None else s.arrived_at
-            if now - asked > 2 * timeout and not s.blind:
+            if not s.blind and self._waited(s, asked, 2 * timeout):
                 if s.scan_asks >= self.mission.planner.scan_retries:
                     self.out.log(f"UAV {s.sysid}: no scan of {s.target} after {s.scan_asks} "
                                  "trigger(s); deciding without it")
@@ -276,7 +303,7 @@ class Search:
                     self._shoot(s)  # the vehicle has no scan of this cell: a new one
                 else:  # the scan taken on passing the centre, again (never a new draw)
                     s.latest_asked = True
-                s.scan_asked_at = now
+                s.scan_asked_at = self._mark(s)
                 s.scan_asks += 1
         elif not self._position_ok(s):
             s.arrived_at = None
@@ -292,20 +319,31 @@ class Search:
         if not ready:
             return
         if self.round_started is None:
-            self.round_started = now
+            self._start_round(now)
         waiting = [s for s in members if not self._ready(s)]
         limit = self.mission.round_timeout_s
+        floor = REPLY_WALL_S
         if self.round_step == 0:
             limit += self.mission.planner.startup_timeout_s
-        if waiting and now - self.round_started <= limit:
+            floor = STARTUP_WALL_S
+        # each late UAV's own time since the round started (every one evaluated: a mark
+        # starts its vehicle's stopwatch at the first time the vehicle shows)
+        late = [s for s in waiting if not self._waited(
+            s, self.round_marks.setdefault(s.sysid, self._mark(s)), limit, floor)]
+        if late:
             return
         if waiting:
             self.out.log(f"round {self.round_step}: going on without UAV "
-                         f"{', '.join(str(s.sysid) for s in waiting)} after {limit:.0f} s")
+                         f"{', '.join(str(s.sysid) for s in waiting)} after {limit:.0f} s of "
+                         "their time")
         self._batch(ready, now)
         self.round_step += 1
-        self.round_started = now
+        self._start_round(now)
         self.round_times.append(now)
+
+    def _start_round(self, now: float) -> None:
+        self.round_started = now
+        self.round_marks = {k: self._mark(s) for k, s in self.slots.items()}
 
     def _batch(self, members: list[Slot], now: float) -> None:
         """One batch: take the scans in, share them, then decide in system-id order."""
@@ -362,7 +400,7 @@ class Search:
             self._send_target(s, now)
             if d.cell == before:  # holding: no pass over a cell centre, so ask for the scan
                 self._shoot(s)
-                s.scan_asked_at = now
+                s.scan_asked_at = self._mark(s)
                 s.scan_asks = 1
         goal = self.mission.planner.coverage_goal
         if goal is not None and self.coverage() >= goal:

@@ -11,14 +11,16 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from gcs_planner.live.links import Links
-from gcs_planner.live.protocol.vehicle import State, VehicleLink
+from gcs_planner.live.protocol.vehicle import FINAL, State, VehicleLink
 from gcs_planner.live.search import Search
 from gcs_planner.report.record import MissionRecord
 from swarm_common.dialect import mavlink
 from swarm_common.grid import Cell
 from swarm_common.mission import METHOD_IDS, Mission
 
-__all__ = ["Reporting", "outcomes", "status_line"]
+__all__ = ["Reporting", "achieved", "outcomes", "pace_note", "status_line"]
+
+BEHIND = 0.9  # the vehicles count as behind below this fraction of the speed-up asked
 
 ML = mavlink()
 
@@ -101,3 +103,26 @@ def status_line(mission: Mission, vehicles: dict[int, VehicleLink], search: Sear
     return (f"round {search.round_step}/{mission.steps}  coverage "
             f"{100 * search.coverage():5.1f} %  confirmed {len(confirmed)}  |  "
             + " ".join(parts))
+
+
+def achieved(vehicles: dict[int, VehicleLink]) -> float | None:
+    """The slowest vehicle's real-time factor over the run (its `time_boot_ms` against the
+    wall clock); None before any vehicle has shown its time for a second."""
+    factors = [f for v in vehicles.values() if (f := v.pace.overall()) is not None]
+    return min(factors) if factors else None
+
+
+def pace_note(vehicles: dict[int, VehicleLink], wall: float, asked: float | None) -> str:
+    """`vehicles at 14x of the 40x asked` while the slowest vehicle still flying has run
+    below nine tenths of the speed-up asked over the last seconds; else ''."""
+    if asked is None:
+        return ""
+    factors = [f for v in vehicles.values() if v.state not in FINAL
+               and (f := v.pace.recent(wall)) is not None]
+    if not factors or min(factors) >= BEHIND * asked:
+        return ""
+    return f"vehicles at {_times(min(factors))} of the {asked:g}x asked"
+
+
+def _times(factor: float) -> str:
+    return f"{factor:.1f}x" if factor < 10 else f"{factor:.0f}x"

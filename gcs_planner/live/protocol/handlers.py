@@ -44,6 +44,7 @@ class MessageHandlers:
             if msg.base_mode & ML.MAV_MODE_FLAG_SAFETY_ARMED:
                 self.command_once(ML.MAV_CMD_NAV_RETURN_TO_LAUNCH)
         self.last_heartbeat = self.now
+        self.last_heartbeat_wall = self.wall
         self.custom_mode = msg.custom_mode
         self.armed = bool(msg.base_mode & ML.MAV_MODE_FLAG_SAFETY_ARMED)
         self.system_status = msg.system_status
@@ -84,15 +85,15 @@ class MessageHandlers:
             return
         if msg.result == ML.MAV_RESULT_ACCEPTED:
             if p.accepted_at is None:
-                p.accepted_at = self.now
+                p.accepted_at = self.mark()
             self.accepted = True
         elif msg.result == ML.MAV_RESULT_IN_PROGRESS:
-            p.sent_at = self.now
+            p.sent_at = self.mark()
         elif msg.result in _REFUSED:
             if p.refused_at is None:
                 text = f": {self.last_text}" if self.last_text else ""
                 self.log(f"UAV {self.sysid}: {SEQUENCE[self.state].what} refused ({result}){text}")
-                p.refused_at = self.now
+                p.refused_at = self.mark()
         else:
             self._fail(f"command {p.command} {result}")
 

@@ -24,6 +24,13 @@ take. ArduCopter's documented behaviour drives the conditions:
 
 `VehicleLink` (in `vehicle`) walks the table, and the conditions read what it holds; like it,
 this is sans-IO: no socket, no clock.
+
+Which clock. A step's time-out counts the vehicle's own time (its `time_boot_ms`; the
+planner's clock until that is known) and never fires before `clocks.STARTUP_WALL_S` of wall
+time (or the time-out itself, if shorter): every step that has one is a start-up wait, and a
+vehicle starting on a busy machine, or a simulator running slower than asked, is slow, not
+failed. (Commands, acks and retries inside a step: `VehicleLink._drive_command`, the
+vehicle's time with `clocks.REPLY_WALL_S`.)
 """
 
 from __future__ import annotations
@@ -82,7 +89,8 @@ FINAL = {State.DONE, State.LOST, State.FAILED, State.TAKEN_OVER}
 
 @dataclass(frozen=True)
 class Step:
-    """One row of the sequence: command on entry, completion test, next state, time limit."""
+    """One row of the sequence: command on entry, completion test, next state, time limit
+    (seconds of the vehicle's own time, with the start-up floor of wall time; None: none)."""
 
     command: Callable[[VehicleLink], tuple[int, tuple[float, ...]]] | None
     done: Callable[[VehicleLink], bool]

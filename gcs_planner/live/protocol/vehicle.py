@@ -1,17 +1,22 @@
 """One vehicle as the ground station sees it, and the sequence that brings it into the search.
 
-Sans-IO: `VehicleLink.handle(msg, now)` takes a decoded MAVLink message from that vehicle,
-`tick(now)` runs timers and retries, and whatever is to be sent is appended to `outbox` as
-message objects (the runtime packs them on the vehicle's link). No socket, no clock.
+Sans-IO: `VehicleLink.handle(msg, now, wall)` takes a decoded MAVLink message from that
+vehicle, `tick(now, wall)` runs timers and retries, and whatever is to be sent is appended
+to `outbox` as message objects (the runtime packs them on the vehicle's link). No socket, no
+clock: the planner's clock and the wall clock come in (`wall` defaults to `now`), the
+vehicle's own time with its messages (`time_boot_ms`), and every time-out says which it
+counts in (`clocks`).
 
 The sequence it follows is one table, `SEQUENCE` (`sequence`); what each message from the
 vehicle does, take-overs included, is in `handlers`.
 
-Commands are acknowledged with COMMAND_ACK. No ack within `command_timeout_s`: the same
-command is sent again with the confirmation counter raised. A refusal (DENIED, FAILED,
-TEMPORARILY_REJECTED) is logged with the vehicle's last STATUSTEXT and the command tried
-anew after a pause; UNSUPPORTED or `command_retries` used up gives the step up: FAILED (a
-flying vehicle is then sent home). A vehicle silent for `heartbeat_timeout_s` is LOST.
+Commands are acknowledged with COMMAND_ACK. No ack within `command_timeout_s` of the
+vehicle's time: the same command is sent again with the confirmation counter raised. A
+refusal (DENIED, FAILED, TEMPORARILY_REJECTED) is logged with the vehicle's last STATUSTEXT
+and the command tried anew after a pause; UNSUPPORTED or `command_retries` used up gives
+the step up: FAILED (a flying vehicle is then sent home). A vehicle silent for
+`heartbeat_timeout_s` of the planner's clock and `clocks.LIVENESS_WALL_S` of wall time is
+LOST.
 """
 
 from __future__ import annotations
@@ -20,6 +25,14 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from gcs_planner.live.protocol.clocks import (
+    LIVENESS_WALL_S,
+    REPLY_WALL_S,
+    STARTUP_WALL_S,
+    Mark,
+    Pace,
+    waited,
+)
 from gcs_planner.live.protocol.handlers import HANDLERS, MessageHandlers
 from gcs_planner.live.protocol.sequence import (
     FAILSAFE_MODES,
@@ -48,11 +61,11 @@ POSITION_ONLY = 0x0DF8  # type_mask: use x, y, z only (ArduPilot: "Use Position"
 class _Pending:
     command: int
     params: tuple[float, ...]
-    sent_at: float
+    sent_at: Mark
     transmissions: int = 0
     attempts: int = 1
-    accepted_at: float | None = None
-    refused_at: float | None = None
+    accepted_at: Mark | None = None
+    refused_at: Mark | None = None
 
 
 @dataclass
@@ -62,14 +75,18 @@ class VehicleLink(MessageHandlers):
     sysid: int
     mission: Mission
     log: Callable[[str], None]
-    now: float = 0.0
+    now: float = 0.0  # the planner's clock
+    wall: float = 0.0  # the wall clock
     compid: int = 1
     state: State = State.CONNECTING
-    entered_at: float | None = None  # set at the first tick
+    entered_at: Mark | None = None  # set at the first tick
     end_action: str = "RTL"
     outbox: list = field(default_factory=list)
     # what the vehicle reported
-    last_heartbeat: float | None = None
+    last_heartbeat: float | None = None  # the planner's clock
+    last_heartbeat_wall: float | None = None
+    vtime: float | None = None  # its own time: seconds since boot, its latest time_boot_ms
+    pace: Pace = field(default_factory=Pace)  # its real-time factor against the wall clock
     custom_mode: int | None = None
     armed: bool = False
     system_status: int | None = None
@@ -91,12 +108,12 @@ class VehicleLink(MessageHandlers):
     foreign_targets: int = 0  # position targets echoed that this planner did not send
     _sent_targets: list[tuple[float, float, float]] = field(default_factory=list)
     _last_foreign: tuple[float, float, float] | None = None
-    _origin_asked_at: float | None = None
+    _origin_asked_at: float | None = None  # the planner's clock (a request cadence)
     _streams_asked: bool = False
     _end_taken: bool = False  # the end action's mode was shown once
     params: dict[str, float] = field(default_factory=dict)  # PARAM_VALUEs seen
     gcs_timeout_s: float | None = None  # FS_GCS_TIMEOUT at least this (sped-up simulators)
-    _param_asked_at: float | None = None
+    _param_asked_at: Mark | None = None
     # resuming a search (gcs_planner.live.resume): a vehicle found flying goes from GUIDED
     # straight back to SEARCHING; one whose search had ended is sent home
     resume: bool = False
@@ -133,11 +150,12 @@ class VehicleLink(MessageHandlers):
             self.params.get("FS_GCS_TIMEOUT", 0.0) >= self.gcs_timeout_s - 1e-3)
 
     def _drive_failsafe(self) -> None:
-        """Read, then set, FS_GCS_ENABLE (and FS_GCS_TIMEOUT); resent until read back."""
-        if self.failsafe_set or (self._param_asked_at is not None and self.now
-                                 - self._param_asked_at < self.mission.planner.command_timeout_s):
+        """Read, then set, FS_GCS_ENABLE (and FS_GCS_TIMEOUT); resent until read back (after
+        `command_timeout_s` of the vehicle's time, as a command's ack)."""
+        if self.failsafe_set or (self._param_asked_at is not None and not self.waited(
+                self._param_asked_at, self.mission.planner.command_timeout_s)):
             return
-        self._param_asked_at = self.now
+        self._param_asked_at = self.mark()
         fs = self.params.get("FS_GCS_ENABLE")
         if fs is None:
             self.send(ML.MAVLink_param_request_read_message(self.sysid, self.compid,
@@ -181,6 +199,33 @@ class VehicleLink(MessageHandlers):
     def mode_name(self) -> str:
         return COPTER_MODES.get(self.custom_mode, str(self.custom_mode))
 
+    # ------------------------------------------------------------ clocks (`clocks`)
+    def mark(self) -> Mark:
+        """Now, on the three clocks: the start of a time-out."""
+        return Mark(self.now, self.wall, self.vtime)
+
+    def waited(self, mark: Mark, limit: float, floor: float = REPLY_WALL_S) -> bool:
+        """`limit` seconds of this vehicle's own time since `mark`, and at least
+        min(limit, floor) of wall time (`clocks.waited`)."""
+        return waited(mark, limit, planner=self.now, wall=self.wall, vehicle=self.vtime,
+                      floor=floor)
+
+    def silent(self) -> bool:
+        """No heartbeat for `heartbeat_timeout_s` of the planner's clock and for at least
+        `LIVENESS_WALL_S` of wall time (a vehicle heard before): lost, not busy."""
+        if self.last_heartbeat is None:
+            return False
+        limit = self.mission.planner.heartbeat_timeout_s
+        return (self.now - self.last_heartbeat > limit
+                and self.wall - self.last_heartbeat_wall > min(limit, LIVENESS_WALL_S))
+
+    def _clock_in(self, msg) -> None:
+        """The vehicle's own time from the `time_boot_ms` its message carries, if any."""
+        ms = getattr(msg, "time_boot_ms", None)
+        if isinstance(ms, int) and ms > 0:
+            self.vtime = ms / 1000.0
+            self.pace.note(self.wall, self.vtime)
+
     # ------------------------------------------------------------ sending
     def send(self, msg) -> None:
         self.outbox.append(msg)
@@ -211,13 +256,13 @@ class VehicleLink(MessageHandlers):
         if state is not self.state:
             self.log(f"UAV {self.sysid}: {self.state.value} -> {state.value}")
         self.state = state
-        self.entered_at = self.now
+        self.entered_at = self.mark()
         self.pending = None
         self.accepted = False
         step = SEQUENCE.get(state)
         if step is not None and step.command is not None:
             cmd, params = step.command(self)
-            self.pending = _Pending(cmd, params, self.now)
+            self.pending = _Pending(cmd, params, self.mark())
             self._command(cmd, params)
 
     def _fail(self, why: str) -> None:
@@ -240,21 +285,24 @@ class VehicleLink(MessageHandlers):
         self.search_over = True
         self._enter(State.RETURNING)
 
-    def tick(self, now: float) -> None:
+    def tick(self, now: float, wall: float | None = None) -> None:
+        """Timers and retries at `now` (the planner's clock) and `wall` (default `now`)."""
         self.now = now
+        self.wall = now if wall is None else wall
         if self.entered_at is None:
-            self.entered_at = now
+            self.entered_at = self.mark()
         if self.state in FINAL:
             return
-        hb_limit = self.mission.planner.heartbeat_timeout_s
-        if self.last_heartbeat is not None and now - self.last_heartbeat > hb_limit:
+        if self.silent():  # liveness: the planner's clock with a wall-clock floor
             self.log(f"UAV {self.sysid}: lost (no heartbeat for {now - self.last_heartbeat:.1f} s"
-                     f" in {self.state.value})")
+                     f", {self.wall - self.last_heartbeat_wall:.1f} s of wall time, in "
+                     f"{self.state.value})")
             self._enter(State.LOST)
             return
         if self.state is State.CONNECTING and self.last_heartbeat is not None:
             if not self._streams_asked:
                 self._request_streams()
+            # a request cadence, in the planner's clock: asking again costs nothing
             if self.origin is None and (self._origin_asked_at is None
                                         or now - self._origin_asked_at >= 2.0):
                 self.command_once(ML.MAV_CMD_REQUEST_MESSAGE, ML.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN)
@@ -282,8 +330,11 @@ class VehicleLink(MessageHandlers):
                 self._enter(step.next)
             return
         limit = step.timeout(self)
-        if limit is not None and now - self.entered_at > limit:
-            self._fail(f"no {step.what} after {limit:.0f} s")
+        # the step's time-out: in the vehicle's own time, with the start-up floor of wall
+        # time (every step with a time-out is a start-up wait: connect ... climb)
+        if limit is not None and self.waited(self.entered_at, limit, STARTUP_WALL_S):
+            self._fail(f"no {step.what} after {limit:.0f} s of its time "
+                       f"({self.wall - self.entered_at.wall:.1f} s of wall time)")
 
     def _resumed_from(self) -> bool:
         """A resumed planner finds this vehicle armed in another mode than GUIDED. The GCS
@@ -304,26 +355,29 @@ class VehicleLink(MessageHandlers):
         return False
 
     def _drive_command(self, step: Step) -> None:
+        """The pending command's ack, effect and retries, each waited for in the vehicle's
+        own time (it answers in its time, however slowly that runs), with the reply floor
+        of wall time."""
         p = self.pending
         planner = self.mission.planner
         timeout = planner.command_timeout_s
         if p.accepted_at is not None:
             # accepted: give the vehicle time to show it (mode in the heartbeat, armed flag)
             confirmed = step.confirmed or step.done
-            if not confirmed(self) and self.now - p.accepted_at > 2 * timeout:
+            if not confirmed(self) and self.waited(p.accepted_at, 2 * timeout):
                 self._retry(p, "accepted but not carried out", fresh=True)
             return
         if p.refused_at is not None:
-            if self.now - p.refused_at > timeout:
+            if self.waited(p.refused_at, timeout):
                 self._retry(p, "refused", fresh=True)
             return
-        if self.now - p.sent_at > timeout:
+        if self.waited(p.sent_at, timeout):
             if p.transmissions >= planner.command_retries:
                 self._fail(f"no COMMAND_ACK for command {p.command} after "
                            f"{p.transmissions + 1} transmissions")
                 return
             p.transmissions += 1
-            p.sent_at = self.now
+            p.sent_at = self.mark()
             self._command(p.command, p.params, confirmation=p.transmissions)
 
     def _retry(self, p: _Pending, why: str, fresh: bool) -> None:
@@ -332,15 +386,17 @@ class VehicleLink(MessageHandlers):
             return
         p.attempts += 1
         p.transmissions = 0
-        p.sent_at = self.now
+        p.sent_at = self.mark()
         p.accepted_at = p.refused_at = None
         self.accepted = False
         self._command(p.command, p.params)
 
     # ------------------------------------------------------------ receiving
-    def handle(self, msg, now: float) -> None:
-        """One message from this vehicle."""
+    def handle(self, msg, now: float, wall: float | None = None) -> None:
+        """One message from this vehicle, at `now` (the planner's clock) and `wall`."""
         self.now = now
+        self.wall = now if wall is None else wall
+        self._clock_in(msg)
         handler = HANDLERS.get(msg.get_type())
         if handler is not None:
             handler(self, msg)
