@@ -44,8 +44,9 @@ def add_parsers(sub) -> None:
                 plot="write the paths figure here")
     mission_args(p, seed_help="seed of the agents' tie-breaking")
     p.add_argument("--speedup", type=float, default=1.0,
-                   help="the vehicles' clock runs this much faster than the wall (a sped-up "
-                        "simulator); 1 for real vehicles")
+                   help="the vehicles' clock runs up to this much faster than the wall (a "
+                        "sped-up simulator; its time-outs count the vehicles' own time); 1 for "
+                        "real vehicles")
     p.add_argument("--on-interrupt", choices=("RTL", "LOITER"),
                    help="safe mode on Ctrl-C (default: the mission's planner.interrupt_action)")
     signing_args(p, "MAVLink 2 signing with the key in FILE (64 hex digits, or a passphrase "
@@ -66,7 +67,8 @@ def add_parsers(sub) -> None:
                    help="a mission file or a shipped mission's name (default: paper; see "
                         "`gcs-planner missions`)")
     p.add_argument("--speedup", type=float, default=10.0,
-                   help="the simulated vehicles' clock against the wall (default 10)")
+                   help="the simulated vehicles' clock against the wall, at most (default "
+                        "10; slower on a busy machine)")
     p.add_argument("--scale", type=float, default=1.0,
                    help="multiply every length of the mission (0.1: 100 m cells for the paper)")
     p.add_argument("--out", default="demo-out", help="folder for the log, summary and figures")
@@ -143,7 +145,7 @@ def cmd_demo(args) -> int:
 
     out = Path(args.out)
     print(f"demo: {mission.name}, {len(mission.uavs)} UAVs, {mission.steps} steps, "
-          f"cells of {mission.grid.cell_size:g} m, vehicles at {args.speedup:g}x real time; "
+          f"cells of {mission.grid.cell_size:g} m, vehicles at up to {args.speedup:g}x real time; "
           f"output in {out}/", flush=True)
     server, view = live_view(args, mission)
     try:
