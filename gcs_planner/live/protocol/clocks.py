@@ -55,11 +55,11 @@ def waited(mark: Mark, limit: float, *, planner: float, wall: float,
            vehicle: float | None, floor: float = REPLY_WALL_S) -> bool:
     """`limit` seconds of the vehicle's own time since `mark` (of the planner's clock while
     the vehicle's time is unknown), and at least min(limit, floor) seconds of wall time."""
+    if vehicle is not None and (mark.vehicle is None or vehicle < mark.vehicle):
+        mark.vehicle = vehicle  # its stopwatch starts when it is first seen (or rebooted)
     if wall - mark.wall < min(limit, floor):
         return False
     if vehicle is not None:
-        if mark.vehicle is None or vehicle < mark.vehicle:  # first seen, or rebooted
-            mark.vehicle = vehicle
         return vehicle - mark.vehicle > limit
     return planner - mark.planner > limit
 

@@ -55,6 +55,7 @@ __all__ = ["FINAL", "SEQUENCE", "State", "VehicleLink"]
 ML = mavlink()
 
 POSITION_ONLY = 0x0DF8  # type_mask: use x, y, z only (ArduPilot: "Use Position")
+REBOOTED_S = 10.0  # a vehicle's time_boot_ms going back this much: it rebooted
 
 
 @dataclass
@@ -216,15 +217,21 @@ class VehicleLink(MessageHandlers):
         if self.last_heartbeat is None:
             return False
         limit = self.mission.planner.heartbeat_timeout_s
+        heard_wall = (self.last_heartbeat if self.last_heartbeat_wall is None
+                      else self.last_heartbeat_wall)
         return (self.now - self.last_heartbeat > limit
-                and self.wall - self.last_heartbeat_wall > min(limit, LIVENESS_WALL_S))
+                and self.wall - heard_wall > min(limit, LIVENESS_WALL_S))
 
     def _clock_in(self, msg) -> None:
-        """The vehicle's own time from the `time_boot_ms` its message carries, if any."""
+        """The vehicle's own time from the `time_boot_ms` its message carries, if any: the
+        latest, unless it went back by more than `REBOOTED_S` (the vehicle rebooted)."""
         ms = getattr(msg, "time_boot_ms", None)
-        if isinstance(ms, int) and ms > 0:
-            self.vtime = ms / 1000.0
-            self.pace.note(self.wall, self.vtime)
+        if not isinstance(ms, int) or ms <= 0:
+            return
+        t = ms / 1000.0
+        if self.vtime is None or t >= self.vtime or self.vtime - t > REBOOTED_S:
+            self.vtime = t
+            self.pace.note(self.wall, t)
 
     # ------------------------------------------------------------ sending
     def send(self, msg) -> None:
