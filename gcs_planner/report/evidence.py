@@ -30,7 +30,7 @@ from gcs_planner.methods.acoapf.equations import log_odds_steps
 from gcs_planner.report.record import MissionRecord
 from swarm_common.grid import footprint_offsets
 
-__all__ = ["Evidence", "fuse"]
+__all__ = ["Evidence", "footprint_cells", "fuse"]
 
 _NEVER = np.iinfo(np.int64).max
 
@@ -48,6 +48,18 @@ class Evidence:
     detections: np.ndarray
     posterior: np.ndarray
     first_detection: np.ndarray
+
+
+def footprint_cells(record: MissionRecord, by_radius: dict[float, list]):
+    """For each sensor radius, the (i, j) index arrays of every in-grid cell inside the
+    footprints of the scans taken at the cells listed for it (a cell once per look)."""
+    for radius, cells in by_radius.items():
+        oi, oj = footprint_offsets(radius, record.cell_size)
+        c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+        i = (c[:, 0:1] + oi[None, :]).ravel()
+        j = (c[:, 1:2] + oj[None, :]).ravel()
+        keep = (i >= 0) & (i < record.cols) & (j >= 0) & (j < record.rows)
+        yield i[keep], j[keep]
 
 
 def fuse(record: MissionRecord, p_detect: float, p_false: float, prior: float) -> Evidence:
@@ -68,13 +80,8 @@ def fuse(record: MissionRecord, p_detect: float, p_false: float, prior: float) -
             det_i.append(i)
             det_j.append(j)
             det_k.append(k)
-    for radius, cells in by_radius.items():
-        oi, oj = footprint_offsets(radius, record.cell_size)
-        c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
-        i = (c[:, 0:1] + oi[None, :]).ravel()
-        j = (c[:, 1:2] + oj[None, :]).ravel()
-        keep = (i >= 0) & (i < record.cols) & (j >= 0) & (j < record.rows)
-        np.add.at(looks, (i[keep], j[keep]), 1)
+    for i, j in footprint_cells(record, by_radius):
+        np.add.at(looks, (i, j), 1)
     if det_i:
         i, j, k = (np.asarray(a, dtype=np.int64) for a in (det_i, det_j, det_k))
         keep = (i >= 0) & (i < record.cols) & (j >= 0) & (j < record.rows)

@@ -16,10 +16,11 @@ import shapely
 from shapely.geometry import mapping
 from shapely.geometry.polygon import orient
 
+from gcs_planner.report.evidence import footprint_cells
 from gcs_planner.report.exports.fields import deg, dumps
 from gcs_planner.report.record import MissionRecord
 from swarm_common.area import SearchArea
-from swarm_common.grid import GridFrame, footprint_offsets
+from swarm_common.grid import GridFrame
 
 __all__ = ["coverage_geojson", "searched_cells", "searched_polygons"]
 
@@ -30,13 +31,8 @@ def searched_cells(record: MissionRecord, area: SearchArea) -> np.ndarray:
     by_radius: dict[float, list] = {}
     for s in record.scans:
         by_radius.setdefault(s.radius, []).append(s.cell)
-    for radius, cells in by_radius.items():
-        oi, oj = footprint_offsets(radius, record.cell_size)
-        c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
-        i = (c[:, 0:1] + oi[None, :]).ravel()
-        j = (c[:, 1:2] + oj[None, :]).ravel()
-        keep = (i >= 0) & (i < record.cols) & (j >= 0) & (j < record.rows)
-        seen[i[keep], j[keep]] = True
+    for i, j in footprint_cells(record, by_radius):
+        seen[i, j] = True
     return seen & area.cells
 
 
