@@ -52,13 +52,26 @@ def _decided_step(tlog: Path) -> int:
 
 
 def test_a_ctrl_c_demo_summary_says_where_it_stopped_and_claims_nothing_after(tmp_path):
+    # 60 steps, so that a curve counted to the end would show "step 50"; a start-up wait of
+    # 2000 planner seconds (50 s of wall time at 40x), so that a loaded machine does not fail
+    # a vehicle before the search (the planner's clock is the vehicles', item 1 of issue 18)
+    data = yaml.safe_load(SMALL.read_text())
+    data.update(steps=60, planner={"startup_timeout_s": 2000.0})
+    path = tmp_path / "sixty.yaml"
+    path.write_text(yaml.safe_dump(data))
     out = tmp_path / "demo"
     demo = subprocess.Popen([sys.executable, "-m", "gcs_planner.cli", "-q", "demo",
-                             str(SMALL), "--steps", "60", "--speedup", "40", "--out", str(out)],
+                             str(path), "--speedup", "40", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             cwd=ROOT)
     try:
-        _wait("the demo's 3rd step", lambda: _decided_step(out / "mission.tlog") >= 3)
+        def third_step() -> bool:
+            if demo.poll() is not None:
+                raise AssertionError(f"the demo ended first, exit {demo.returncode}: "
+                                     f"{demo.stdout.read()[-2000:]} {demo.stderr.read()[-2000:]}")
+            return _decided_step(out / "mission.tlog") >= 3
+
+        _wait("the demo's 3rd step", third_step)
         demo.send_signal(signal.SIGINT)
         stdout, stderr = demo.communicate(timeout=HANG_S)
     finally:
