@@ -52,8 +52,9 @@ def add_parsers(sub) -> None:
     p.add_argument("--export", metavar="DIR", help=EXPORT_HELP)
     mission_args(p, seed_help="seed of the agents' tie-breaking")
     p.add_argument("--speedup", type=float, default=1.0,
-                   help="the vehicles' clock runs this much faster than the wall (a sped-up "
-                        "simulator); 1 for real vehicles")
+                   help="the vehicles' clock runs up to this much faster than the wall (a "
+                        "sped-up simulator; its time-outs count the vehicles' own time); 1 for "
+                        "real vehicles")
     p.add_argument("--on-interrupt", choices=("RTL", "LOITER"),
                    help="safe mode on Ctrl-C (default: the mission's planner.interrupt_action)")
     signing_args(p, "MAVLink 2 signing with the key in FILE (64 hex digits, or a passphrase "
@@ -76,8 +77,8 @@ def add_parsers(sub) -> None:
                         "missions`); without one, what `make demo` flies: paper --scale 0.1 "
                         "--speedup 40 --seed 1")
     p.add_argument("--speedup", type=float,
-                   help="the simulated vehicles' clock against the wall (default 10; 40 "
-                        "without a mission)")
+                   help="the simulated vehicles' clock against the wall, at most (default 10, "
+                        "40 without a mission; slower on a busy machine)")
     p.add_argument("--scale", type=float,
                    help="multiply every length of the mission (0.1: 100 m cells for the "
                         "paper; default 1, 0.1 without a mission)")
@@ -168,7 +169,7 @@ def cmd_demo(args) -> int:
 
     out = Path(args.out)
     print(f"demo: {printable(mission.name)}, {len(mission.uavs)} UAVs, {mission.steps} steps, "
-          f"cells of {mission.grid.cell_size:g} m, vehicles at {args.speedup:g}x real time; "
+          f"cells of {mission.grid.cell_size:g} m, vehicles at up to {args.speedup:g}x real time; "
           f"output in {out}/", flush=True)
     say_duration(mission, args.speedup, suggest_scale=args.scale == 1.0)
     server, view = live_view(args, mission)
@@ -239,8 +240,12 @@ def finish_live(args, mission, result, extra_files=None) -> int:
     if sys.stderr.isatty():
         sys.stderr.write("\n")
     print(format_summary(result.summary))
+    pace = getattr(result, "achieved_speedup", None)
+    asked = getattr(args, "speedup", None)
+    pace = "" if pace is None else f", {pace:.1f}x real time" + (
+        f" of the {asked:g}x asked" if asked else "")
     print(f"flown in {result.wall_seconds:.1f} s of wall time "
-          f"({result.sim_seconds:.0f} s of vehicle time)")
+          f"({result.sim_seconds:.0f} s of vehicle time{pace})")
     rt = result.runtime
     if getattr(rt, "refused_packets", 0) or getattr(rt, "second_sources", None):
         print(f"trust: {rt.refused_packets} packets dropped for signing, "
