@@ -102,10 +102,12 @@ def test_run_with_no_vehicle_names_what_it_waits_for_and_gives_up(tmp_path, caps
     assert "listening/connecting on udpin:127.0.0.1:" in err and ":0\n" not in err, err
     hint = next(line for line in err.splitlines() if "waiting for UAV 1, 2, 3" in line)
     assert "no heartbeat from system ids 1, 2, 3 on udpin:127.0.0.1:" in hint, hint
-    assert "(planner.startup_timeout_s = 2 s)" in hint, hint
+    assert ("given up after planner.startup_timeout_s = 2 s of the planner's clock and at "
+            "least 2 s of wall time") in hint, hint
     for sysid in (1, 2, 3):
         assert (f"UAV {sysid}: giving up at connecting: nothing heard from system id {sysid} "
-                "in 2 s (planner.startup_timeout_s)") in err, err
+                "in 2 s of the planner's clock, ") in err, err
+        assert "s of wall time (planner.startup_timeout_s = 2 s)" in err, err
     assert "not completed: UAV 1 failed, UAV 2 failed, UAV 3 failed" in captured.out
 
 

@@ -37,6 +37,7 @@ from collections.abc import Callable
 from gcs_planner.live.dispatch import Dispatch
 from gcs_planner.live.fencing import FENCE_REPLIES, Fencing
 from gcs_planner.live.links import Links
+from gcs_planner.live.protocol.clocks import STARTUP_WALL_S
 from gcs_planner.live.protocol.vehicle import FINAL, State
 from gcs_planner.live.search import Outputs, Search, Slot
 from gcs_planner.live.status import Reporting, achieved, outcomes, pace_note, status_line
@@ -52,7 +53,7 @@ from swarm_common.mission import Mission
 __all__ = ["GCS_COMPID", "GCS_SYSID", "Runtime"]
 
 ML = mavlink()
-HINT_AFTER_S = 5.0  # planner seconds before saying which vehicles are still unheard
+HINT_AFTER_S = 5.0  # wall seconds before saying which vehicles are still unheard
 HINT_EVERY_S = 30.0
 
 
@@ -83,8 +84,8 @@ class Runtime:
         self.grid = GridFrame(mission.grid, mission.origin)
         self.record = MissionRecord.for_mission(mission, seed)
         self.now = 0.0
-        self._started_at = 0.0
-        self._hint_at: float | None = None  # when next to say who is still unheard
+        self._started_at: tuple[float, float] = (0.0, 0.0)  # the first tick: planner, wall
+        self._hint_at: float | None = None  # when next (wall) to say who is still unheard
         self.wall = 0.0
         self.interrupted: str | None = None
         self.net = Links(clock=self._clock, log=log, on_traffic=on_traffic,
@@ -207,7 +208,7 @@ class Runtime:
         self.now = now
         self.wall = now if wall is None else wall
         self.net.heartbeats(now)  # a cadence in the planner's clock: 1 Hz at the asked pace
-        self._waiting_hint(now)
+        self._waiting_hint(now, self.wall)
         for v in self.vehicles.values():
             v.tick(now, self.wall)
             self.reporting.takeover(v, self.dispatch.other_gcs)
@@ -216,28 +217,34 @@ class Runtime:
             self.search.tick(now, self.wall)
         self.per_vehicle.send_outboxes()
 
-    def _waiting_hint(self, now: float) -> None:
+    def _waiting_hint(self, now: float, wall: float) -> None:
         """While some vehicle has never been heard: what the planner waits for, where, and
-        when it gives up on it (planner.startup_timeout_s, from the first tick; the vehicle
-        is then failed), a few seconds in and every 30 s after."""
+        when it gives up on it (the CONNECTING step's time-out: planner.startup_timeout_s of
+        the planner's clock, a vehicle's time being unknown, and at least min(that,
+        STARTUP_WALL_S) of wall time; the vehicle is then failed), a few wall seconds in and
+        every 30 s after."""
         limit = self.mission.planner.startup_timeout_s
         if self._hint_at is None:
-            self._started_at = now
-            self._hint_at = now + min(HINT_AFTER_S, limit / 2)
-        if now < self._hint_at:
+            self._started_at = (now, wall)
+            self._hint_at = wall + min(HINT_AFTER_S, limit / 2)
+        if wall < self._hint_at:
             return
-        self._hint_at = now + HINT_EVERY_S
+        self._hint_at = wall + HINT_EVERY_S
         unheard = [s for s, v in sorted(self.vehicles.items())
                    if v.state is State.CONNECTING and v.last_heartbeat is None]
         if not unheard:
             return
         where = ", ".join(link.name for link in self.net.links.values()) or "no link"
-        left = max(limit - (now - self._started_at), 0.0)
-        self.log(f"waiting for UAV {', '.join(map(str, unheard))}: no heartbeat from system "
-                 f"id{'s' if len(unheard) > 1 else ''} {', '.join(map(str, unheard))} on "
-                 f"{where} in {now - self._started_at:.1f} s; giving "
-                 f"{'them' if len(unheard) > 1 else 'it'} up in {left:.1f} s "
-                 f"(planner.startup_timeout_s = {limit:g} s)")
+        floor = min(limit, STARTUP_WALL_S)
+        waited = wall - self._started_at[1]
+        ids = ", ".join(map(str, unheard))
+        self.log(f"waiting for UAV {ids}: no heartbeat from system id"
+                 f"{'s' if len(unheard) > 1 else ''} {ids} on {where} in {waited:.1f} s; "
+                 f"{'they are' if len(unheard) > 1 else 'it is'} given up after "
+                 f"planner.startup_timeout_s = {limit:g} s of the planner's clock"
+                 + (f" ({now - self._started_at[0]:.1f} s so far)"
+                    if abs(now - self._started_at[0] - waited) > 0.5 else "")
+                 + f" and at least {floor:g} s of wall time")
 
     def interrupt(self, action: str) -> None:
         """Ctrl-C: every vehicle still up goes to `action` (RTL or LOITER); the search stops."""

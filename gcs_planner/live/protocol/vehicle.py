@@ -344,8 +344,10 @@ class VehicleLink(MessageHandlers):
         # time (every step with a time-out is a start-up wait: connect ... climb)
         if limit is not None and self.waited(self.entered_at, limit, STARTUP_WALL_S):
             unheard = self.state is State.CONNECTING and self.last_heartbeat is None
-            self._fail(f"nothing heard from system id {self.sysid} in {limit:.0f} s "
-                       "(planner.startup_timeout_s)" if unheard else
+            self._fail(f"nothing heard from system id {self.sysid} in "
+                       f"{self.now - self.entered_at.planner:.0f} s of the planner's clock, "
+                       f"{self.wall - self.entered_at.wall:.1f} s of wall time "
+                       f"(planner.startup_timeout_s = {limit:g} s)" if unheard else
                        f"no {step.what} after {limit:.0f} s of its time "
                        f"({self.wall - self.entered_at.wall:.1f} s of wall time)")
 
